@@ -1,20 +1,39 @@
-"""Errors raised on bad input: each names the field, the bad value and the allowed range."""
+"""Errors raised on bad input: each names the field, the bad value (shortened) and the allowed range."""
 
 from __future__ import annotations
+
+import reprlib
+
+MAX_VALUE_CHARS = 80  # a message stays one readable line even for a 200k-element array
+
+
+def short_repr(value: object, limit: int = MAX_VALUE_CHARS) -> str:
+    """``repr(value)`` cut to about ``limit`` characters (long sequences and arrays are elided with ``...``)."""
+    shape = getattr(value, "shape", None)
+    if shape is not None and getattr(value, "size", 0) > 8:  # a numpy array: say its shape, not its contents
+        text = f"array of shape {tuple(shape)}, dtype {getattr(value, 'dtype', '?')}"
+    else:
+        r = reprlib.Repr()
+        r.maxlist = r.maxtuple = r.maxset = r.maxdict = r.maxarray = 6
+        r.maxstring = r.maxother = limit
+        r.maxlevel = 3
+        text = r.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ConfigError(ValueError):
     """A configuration value is invalid.
 
     The message always has the form ``<field> = <value>: <rule>`` so that a user can find the offending
-    entry in a TOML file or a dataclass call without reading a traceback.
+    entry in a TOML file or a dataclass call without reading a traceback; the value is shortened
+    (:func:`short_repr`), so the message is one line whatever was passed.
     """
 
     def __init__(self, field: str, value: object, rule: str):
         self.field = field
         self.value = value
         self.rule = rule
-        super().__init__(f"{field} = {value!r}: {rule}")
+        super().__init__(f"{field} = {short_repr(value)}: {rule}")
 
 
 class UnknownExperimentError(KeyError):
