@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default: reports/ for the paper profile, reports/<profile>/ otherwise, so a "
                         "short run never overwrites the committed paper results)")
     r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (results do not depend on it)")
+    r.add_argument("--gains", type=Path, default=None,
+                   help="NTSC gains for e4/e5 from this file (as e7 writes tuned_gains.json); default: the gains e7 "
+                        "tunes in this invocation (run first when not asked for)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
     s = sub.add_parser("simulate", help="simulate a scenario file (computed torque on the true state) to an .rrd")
@@ -90,14 +93,19 @@ def _cmd_list() -> int:
 def _cmd_reproduce(args) -> int:
     from .experiments import RunContext, get_experiment, run_experiment
     from .experiments.registry import run_order
-    from .reports import record_timing
+    from .reports import check_output_folder, record_timing
 
     ids = [e.id for e in run_order()] if args.experiment == "all" else [get_experiment(args.experiment).id]
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out),
         jobs=args.jobs,
-        progress=not args.no_progress,
+        progress=not args.no_progress, gains=args.gains,
     )
+    check_output_folder(ctx.out_dir)  # files a run reads back are validated before anything starts
+    if ctx.gains is not None:
+        from .experiments.common import load_tuned_gains
+
+        load_tuned_gains(ctx.gains)
     for eid in ids:
         print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
         _, written, elapsed = run_experiment(eid, ctx)

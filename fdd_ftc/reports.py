@@ -21,6 +21,8 @@ import numpy as np
 import pandas as pd
 
 from .atomic import write_text_atomic
+from .claims import NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, VERDICTS, Claim, claim_from_json, claim_to_json
+from .errors import ConfigError
 
 TRACKED_PACKAGES = ("fdd-ftc", "numpy", "scipy", "filterpy", "rerun-sdk", "pandas", "mealpy")
 
@@ -36,20 +38,6 @@ class Table:
 
 
 @dataclass(frozen=True)
-class Claim:
-    """A claim of the paper, the measured evidence, and whether it reproduced."""
-
-    id: str
-    statement: str
-    evidence: str
-    reproduced: bool
-
-    @property
-    def verdict(self) -> str:
-        return "REPRODUCED" if self.reproduced else "NOT REPRODUCED"
-
-
-@dataclass(frozen=True)
 class Provenance:
     """Where a table came from: enough to regenerate it."""
 
@@ -58,10 +46,11 @@ class Provenance:
     seeds: tuple[int, ...]
     commit: str
     versions: dict[str, str] = field(default_factory=dict)
+    inputs: dict[str, str] = field(default_factory=dict)  # every input besides code and seeds (e.g. tuned gains)
 
     @classmethod
-    def collect(cls, experiment: str, profile: str, seeds) -> "Provenance":
-        return cls(experiment, profile, tuple(int(s) for s in seeds), git_commit(), package_versions())
+    def collect(cls, experiment: str, profile: str, seeds, inputs=None) -> "Provenance":
+        return cls(experiment, profile, tuple(int(s) for s in seeds), git_commit(), package_versions(), dict(inputs or {}))
 
     def lines(self) -> list[str]:
         versions = ", ".join(f"{k} {v}" for k, v in self.versions.items())
@@ -71,6 +60,7 @@ class Provenance:
             f"seeds: {describe_seeds(self.seeds)}",
             f"commit: {self.commit}",
             f"versions: {versions}",
+            *(f"input {k}: {v}" for k, v in sorted(self.inputs.items())),
         ]
 
 
@@ -142,12 +132,32 @@ def _flat(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.reset_index() if not isinstance(frame.index, pd.RangeIndex) else frame
 
 
+DIVERGED_COL = "diverged runs"  # a table row's count of runs that diverged (the row's numbers use the others)
+FIRST_DIVERGENCE_COL = "first divergence [s]"  # the earliest divergence time among them
+
+
 def markdown_table(frame: pd.DataFrame) -> str:
+    """The frame as a markdown table. A NaN cell reads "–" (not applicable), except in a row with diverged runs
+    (:data:`DIVERGED_COL` > 0), where it reads "diverged (first at t = … s)": a diverged run never looks like n/a."""
     frame = _flat(frame)
     header = "| " + " | ".join(str(c) for c in frame.columns) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
-    rows = ["| " + " | ".join(format_value(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    cols = list(frame.columns)
+    rows = []
+    for row in frame.itertuples(index=False):
+        cells = dict(zip(cols, row))
+        nan_text = "–"
+        if DIVERGED_COL in cells and cells[DIVERGED_COL] and cells[DIVERGED_COL] > 0:
+            first = cells.get(FIRST_DIVERGENCE_COL, float("nan"))
+            nan_text = f"diverged (first at t = {first:.4g} s)" if np.isfinite(first) else "diverged"
+        rows.append("| " + " | ".join(_cell(v, nan_text) for v in row) + " |")
     return "\n".join([header, rule, *rows])
+
+
+def _cell(v, nan_text: str) -> str:
+    if isinstance(v, (float, np.floating)) and math.isnan(v):
+        return nan_text
+    return format_value(v)
 
 
 def table_markdown(table: Table, prov: Provenance) -> str:
@@ -175,27 +185,78 @@ def write_table(table: Table, out_dir: Path, prov: Provenance) -> list[Path]:
 # -- claims -----------------------------------------------------------------------------------------
 
 
-def write_claims(experiment: str, claims: list[Claim], out_dir: Path, prov: Provenance) -> list[Path]:
-    """Store this experiment's claims and rebuild ``claims.md`` from every stored experiment."""
+def write_claims(experiment: str, claims: list[Claim], out_dir: Path, prov: Provenance, *, known=None) -> list[Path]:
+    """Store this experiment's claims (measurements, criterion, verdict) and rebuild ``claims.md``.
+
+    ``claims.md`` aggregates every stored experiment of the same profile (``known``: the registered ids;
+    files of other ids are ignored); each file is read back and re-judged (:func:`read_claims_file`).
+    """
     out_dir = Path(out_dir)
-    payload = {"provenance": asdict(prov), "claims": [asdict(c) for c in claims]}
+    payload = {"provenance": asdict(prov), "claims": [claim_to_json(c) for c in claims]}
     path = write_text_atomic(out_dir / "claims" / f"{experiment}.json", json.dumps(payload, indent=2, sort_keys=True) + "\n")
-    return [path, write_text_atomic(out_dir / "claims.md", claims_markdown(out_dir))]
+    return [path, write_text_atomic(out_dir / "claims.md", claims_markdown(out_dir, prov.profile, known=known))]
 
 
-def claims_markdown(out_dir: Path) -> str:
+def read_claims_file(path: Path) -> tuple[dict, list[Claim]]:
+    """``(provenance dict, claims)`` of one stored claims file, validated: a malformed file, or a verdict that
+    does not follow from the file's own measurements and criterion, is a ConfigError naming the file."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError("claims file", str(path), f"cannot be read as JSON ({exc}); remove it or choose another --out") from None
+    if not isinstance(data, dict) or not isinstance(data.get("provenance"), dict) or not isinstance(data.get("claims"), list):
+        raise ConfigError("claims file", str(path), "needs a 'provenance' table and a 'claims' list; remove it or choose another --out")
+    prov = data["provenance"]
+    for key in ("experiment", "profile", "seeds", "commit"):
+        if key not in prov:
+            raise ConfigError("claims file", str(path), f"provenance lacks '{key}'; remove it or choose another --out")
+    if prov["experiment"] != path.stem:
+        raise ConfigError("claims file", str(path), f"holds experiment {prov['experiment']!r}, not {path.stem!r}")
+    claims = [claim_from_json(d, where=f"claims file {path}, claim {i}") for i, d in enumerate(data["claims"])]
+    return prov, claims
+
+
+def check_claims_folder(out_dir: Path) -> None:
+    """Validate every stored claims file before a run computes anything (a bad file fails early, not after)."""
+    for f in sorted((Path(out_dir) / "claims").glob("*.json")):
+        read_claims_file(f)
+
+
+def verdict_counts(claims) -> dict[str, int]:
+    counts = dict.fromkeys(VERDICTS, 0)
+    for c in claims:
+        counts[c.verdict] += 1
+    return counts
+
+
+def summary_line(counts: dict[str, int]) -> str:
+    total = sum(counts.values())
+    return (f"{counts[REPRODUCED]} of {total} claims reproduced, {counts[NOT_REPRODUCED]} not reproduced, "
+            f"{counts[NOT_JUDGED]} not judged")
+
+
+def claims_markdown(out_dir: Path, profile: str, *, known=None) -> str:
+    """``claims.md``: the stored claims of ``profile``'s experiments; files of other profiles are listed as stale."""
     lines = [
         "# Claims of the paper, checked",
         "",
-        "Each line: the paper's claim, the evidence measured by `fdd-ftc reproduce`, and the verdict.",
-        "A claim that does not reproduce is reported as such; scenarios are never tuned to make one pass.",
+        "Each line: the paper's claim, the evidence measured by `fdd-ftc reproduce`, and the verdict, computed from the",
+        "stored measurements and criterion (`reports/claims/*.json`). NOT JUDGED: a measurement the criterion needs is",
+        "missing or not finite (e.g. a diverged run). A claim that does not reproduce is reported as such; scenarios are",
+        "never tuned to make one pass.",
         "",
     ]
-    files = sorted((Path(out_dir) / "claims").glob("*.json"), key=lambda p: p.stem)
-    total = reproduced = 0
+    files = sorted((Path(out_dir) / "claims").glob("*.json"), key=lambda p: _experiment_order(p.stem))
+    counts = dict.fromkeys(VERDICTS, 0)
+    stale = []
     for f in files:
-        data = json.loads(f.read_text(encoding="utf-8"))
-        prov = data["provenance"]
+        if known is not None and f.stem not in known:
+            continue
+        prov, claims = read_claims_file(f)
+        if prov["profile"] != profile:
+            stale.append(f"{f.stem} (profile {prov['profile']})")
+            continue
         lines += [
             f"## {prov['experiment']}",
             "",
@@ -204,19 +265,61 @@ def claims_markdown(out_dir: Path) -> str:
             "| id | claim | evidence | verdict |",
             "|---|---|---|---|",
         ]
-        for c in (Claim(**d) for d in data["claims"]):
-            total += 1
-            reproduced += bool(c.reproduced)
+        for c in claims:
+            counts[c.verdict] += 1
             lines.append(f"| {c.id} | {format_value(c.statement)} | {format_value(c.evidence)} | **{c.verdict}** |")
         lines.append("")
-    lines.insert(5, f"Summary: {reproduced} of {total} claims reproduced.\n")
+    lines.insert(7, f"Summary: {summary_line(counts)}.\n")
+    if stale:
+        lines += ["Not included (stored by a run of another profile in this folder): " + ", ".join(stale) + ".", ""]
     return "\n".join(lines)
 
 
-def seed0_mean_std(values) -> dict[str, float]:
-    """The paper's single run (the first seed) and the Monte Carlo mean and sample std over all seeds."""
+def _experiment_order(eid: str):
+    return (0, int(eid[1:]), eid) if eid[1:].isdigit() else (1, 0, eid)
+
+
+def summarise(values, diverged=None) -> dict[str, float]:
+    """One table row's Monte Carlo summary of a metric (S,) over seeds: seed 0 (the paper's single run), mean
+    and sample std over the runs with a finite value, their count, and how many runs diverged (``diverged``:
+    (S,) divergence times, inf = did not) with the first time. A diverged run's value is left out of mean and
+    std, never averaged in and never shown as n/a (:func:`markdown_table`)."""
     v = np.asarray(values, dtype=float).reshape(-1)
-    return {"seed0": float(v[0]), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else float("nan")}
+    d = np.full(v.shape, np.inf) if diverged is None else np.asarray(diverged, dtype=float).reshape(-1)
+    gone = np.isfinite(d)
+    keep = np.isfinite(v) & ~gone
+    f = v[keep]
+    return {
+        "seed0": float(v[0]) if not gone[0] else float("nan"),
+        "mean": float(f.mean()) if f.size else float("nan"),
+        "std": float(f.std(ddof=1)) if f.size > 1 else float("nan"),
+        "runs": int(f.size),
+        DIVERGED_COL: int(gone.sum()),
+        FIRST_DIVERGENCE_COL: float(d[gone].min()) if gone.any() else float("nan"),
+    }
+
+
+def read_timings_file(path: Path) -> dict[str, dict]:
+    """One stored timings file, validated (``{experiment: {"seconds", "jobs", "machine"}}``); ConfigError if not."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError("timings file", str(path), f"cannot be read as JSON ({exc}); remove it or choose another --out") from None
+    ok = isinstance(data, dict) and all(
+        isinstance(row, dict) and isinstance(row.get("seconds"), (int, float)) and not isinstance(row.get("seconds"), bool)
+        and isinstance(row.get("jobs"), int) and isinstance(row.get("machine"), str) for row in data.values())
+    if not ok:
+        raise ConfigError("timings file", str(path), "needs {experiment: {seconds, jobs, machine}}; remove it or choose another --out")
+    return data
+
+
+def check_output_folder(out_dir: Path) -> None:
+    """Validate every file a run reads back from ``out_dir`` (claims, timings) before anything is computed."""
+    out_dir = Path(out_dir)
+    check_claims_folder(out_dir)
+    for f in sorted((out_dir / "timings").glob("*.json")):
+        read_timings_file(f)
 
 
 def record_timing(out_dir: Path, profile: str, experiment: str, seconds: float, jobs: int) -> list[Path]:
@@ -226,12 +329,12 @@ def record_timing(out_dir: Path, profile: str, experiment: str, seconds: float, 
     """
     out_dir = Path(out_dir)
     store = out_dir / "timings" / f"{profile}.json"
-    data = json.loads(store.read_text(encoding="utf-8")) if store.exists() else {}
+    data = read_timings_file(store) if store.exists() else {}
     data[experiment] = {"seconds": round(float(seconds), 2), "jobs": int(jobs), "machine": f"{platform.machine()}, {_cores()} cores"}
     written = [write_text_atomic(store, json.dumps(data, indent=2, sort_keys=True) + "\n")]
     lines = ["# Wall time of each experiment (latest run)", "", "| profile | experiment | seconds | jobs | machine |", "|---|---|---|---|---|"]
     for f in sorted((out_dir / "timings").glob("*.json")):
-        for eid, row in sorted(json.loads(f.read_text(encoding="utf-8")).items()):
+        for eid, row in sorted(read_timings_file(f).items()):
             lines.append(f"| {f.stem} | {eid} | {row['seconds']:.1f} | {row['jobs']} | {row['machine']} |")
     written.append(write_text_atomic(out_dir / "timings.md", "\n".join(lines) + "\n"))
     return written

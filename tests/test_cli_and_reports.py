@@ -7,7 +7,8 @@ import pytest
 from fdd_ftc.experiments import RunContext, experiment, run_experiment
 from fdd_ftc.experiments import registry
 from fdd_ftc.recording import Recording, recorded_entities
-from fdd_ftc.reports import Claim, Table
+from fdd_ftc.claims import Claim, Compare
+from fdd_ftc.reports import Table
 
 from pathlib import Path
 
@@ -124,14 +125,15 @@ def test_claims_are_collected_across_experiments(tmp_path, scratch_registry):
         @experiment(eid, title=eid, reproduces="-")
         def run(ctx):
             table = Table(f"{eid}_t", eid, pd.DataFrame({"a": [1.0]}))
-            return registry.ExperimentResult(tables=[table], claims=[Claim(f"{eid}.c1", "s|x", "ev", reproduced)], seeds=[0])
+            claim = Claim(f"{eid}.c1", "s|x", {"v": 1.0 if reproduced else 0.0}, Compare("v", ">", 0.5), "v = {v}")
+            return registry.ExperimentResult(tables=[table], claims=[claim], seeds=[0])
 
     make("e96", True)
     make("e97", False)
     run_experiment("e96", RunContext(out_dir=tmp_path))
     run_experiment("e97", RunContext(out_dir=tmp_path))
     md = (tmp_path / "claims.md").read_text()
-    assert "Summary: 1 of 2 claims reproduced." in md
+    assert "Summary: 1 of 2 claims reproduced, 1 not reproduced, 0 not judged." in md
     assert "**REPRODUCED**" in md and "**NOT REPRODUCED**" in md and "s\\|x" in md
 
 

@@ -15,7 +15,7 @@ def _reproduce(fdd_ftc_cli, rerun_cli, eid, tmp_path):
     verify = rerun_cli("rrd", "verify", rrd)
     assert verify.returncode == 0, verify.stderr + verify.stdout
     claims = json.loads((out / "claims" / f"{eid}.json").read_text())["claims"]
-    assert claims and all({"id", "statement", "evidence", "reproduced"} <= set(c) for c in claims)
+    assert claims and all({"id", "statement", "evidence", "measurements", "criterion", "verdict"} <= set(c) for c in claims)
     return out, rrd, claims
 
 
@@ -25,9 +25,8 @@ def test_reproduce_e4_quick(fdd_ftc_cli, rerun_cli, tmp_path):
     assert set(frame["controller"]) >= {"smc", "ntsc"}
     assert set(frame["case"]) >= {"nominal", "disturbance", "faults"}
     assert {"seed0", "mean", "std"} <= set(frame.columns)
-    assert "SPEC §3 defaults" in (out / "tables" / "e4_smc_vs_ntsc.md").read_text() or "tuned" in (
-        out / "tables" / "e4_smc_vs_ntsc.md"
-    ).read_text()
+    md = (out / "tables" / "e4_smc_vs_ntsc.md").read_text()
+    assert "input NTSC gains: tuned by e7, profile quick" in md  # provenance of the gains in the header
     entities = recorded_entities(rrd)
     for e in ("nominal/tracking/ntsc/e1", "nominal/tracking/smc/e1", "faults/control/ntsc/u1",
               "nominal/surface/ntsc/psi1", "nominal/surface/smc/s1", "nominal/arm/ntsc", "nominal/arm/smc"):

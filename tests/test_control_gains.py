@@ -83,17 +83,25 @@ def test_controller_names_and_rho_max():
 def test_tuned_gains_file(tmp_path):
     import json
 
-    from fdd_ftc.experiments.e4_smc_vs_ntsc import load_tuned_gains
+    from fdd_ftc.experiments.common import load_tuned_gains
 
-    assert load_tuned_gains(tmp_path / "missing.json") is None
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_tuned_gains(tmp_path / "missing.json")
     path = tmp_path / "tuned_gains.json"
-    path.write_text(json.dumps({"ntsc": {"beta": [7.5, 3.2], "mu": [0.04, 0.08], "p": 7, "q": 5}, "cost": 1.0}))
-    g = load_tuned_gains(path)
+    prov = {"experiment": "e7", "profile": "paper", "seeds": [0, 1], "commit": "abc"}
+    path.write_text(json.dumps({"ntsc": {"beta": [7.5, 3.2], "mu": [0.04, 0.08], "p": 7, "q": 5}, "cost": 1.0, "provenance": prov}))
+    g, p = load_tuned_gains(path)
     np.testing.assert_array_equal(g.beta, [7.5, 3.2])
-    assert float(g.ratio) == 7 / 5
-    path.write_text(json.dumps({"beta": 5.0, "mu": 0.05, "p": 4, "q": 3}))
+    assert float(g.ratio) == 7 / 5 and p == prov
+    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 4, "q": 3}, "provenance": prov}))
     with pytest.raises(ConfigError, match="ntsc.p = 4"):
         load_tuned_gains(path)
+    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05}}))  # no provenance: which run tuned them?
+    with pytest.raises(ConfigError, match="provenance"):
+        load_tuned_gains(path)
+    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "gamma": 1}, "provenance": prov}))
+    with pytest.raises(ConfigError, match="unknown gain"):
+        load_tuned_gains(path)
     path.write_text("{not json")
-    with pytest.raises(ConfigError, match="is not valid JSON"):
+    with pytest.raises(ConfigError, match="cannot be read as JSON"):
         load_tuned_gains(path)

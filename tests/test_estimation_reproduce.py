@@ -37,7 +37,7 @@ def test_quick_profile_writes_tables_claims_and_recordings(quick_out, rerun_cli,
         frame = pd.read_csv(quick_out / "tables" / f"{name}.csv", comment="#")
         assert len(frame) > 0
     claims = json.loads((quick_out / "claims" / f"{eid}.json").read_text())["claims"]
-    assert claims and all({"id", "statement", "evidence", "reproduced"} <= set(c) for c in claims)
+    assert claims and all({"id", "statement", "evidence", "measurements", "criterion", "verdict"} <= set(c) for c in claims)
     rrd = quick_out / "rrd" / f"{eid}.rrd"
     verify = rerun_cli("rrd", "verify", rrd)
     assert verify.returncode == 0, verify.stderr + verify.stdout
@@ -46,9 +46,11 @@ def test_quick_profile_writes_tables_claims_and_recordings(quick_out, rerun_cli,
 
 def test_rmse_tables_have_seed0_and_monte_carlo_columns(quick_out):
     frame = pd.read_csv(quick_out / "tables" / "table5_rmse_constant_noise.csv", comment="#")
-    assert {"ekf seed0", "a_ekf seed0", "ekf mean", "ekf std", "a_ekf mean", "a_ekf std"} <= set(frame.columns)
+    assert {"window", "state", "unit", "filter", "RMSE seed0", "RMSE mean", "RMSE std", "runs", "diverged runs"} <= set(frame.columns)
     assert set(frame["window"]) == {"whole horizon", "after 1 s (D24)"}
-    assert len(frame) == 8
+    assert set(frame["filter"]) == {"ekf", "a_ekf"}
+    assert len(frame) == 16  # 2 windows x 4 states x 2 filters, long format
+    assert frame["runs"].dtype.kind == "i" and frame["a_ekf lower (seeds)"].dropna().dtype.kind == "f"
 
 
 def test_same_seed_gives_identical_tables(quick_out, tmp_path):

@@ -18,7 +18,7 @@ import pandas as pd
 import rerun.blueprint as rrb
 from scipy import stats
 
-from ..reports import Table
+from ..reports import Table, summarise
 
 STATES = ("theta1", "theta2", "dtheta1", "dtheta2")
 STATE_LABELS = {"theta1": "θ1 [rad]", "theta2": "θ2 [rad]", "dtheta1": "θ̇1 [rad/s]", "dtheta2": "θ̇2 [rad/s]"}
@@ -79,28 +79,32 @@ def fmt(v: float) -> str:
     return "nan" if not np.isfinite(v) else f"{v:.3g}"
 
 
-def rmse_table(name: str, title: str, t, x_true, estimates: dict, windows: dict, *, baseline: str, candidate: str,
-               notes: str = "") -> tuple[Table, dict]:
-    """Table of per-state RMSE per window: seed 0, mean, std for each filter, and the paired comparison.
+STATE_UNITS = {"theta1": ("θ1", "rad"), "theta2": ("θ2", "rad"), "dtheta1": ("θ̇1", "rad/s"), "dtheta2": ("θ̇2", "rad/s")}
 
-    ``estimates``: filter name -> states (B, N, 4); ``windows``: label -> mask (N,).
-    Returns the table and ``{(window, state): paired_lower(baseline, candidate)}``.
+
+def rmse_table(name: str, title: str, t, x_true, estimates: dict, windows: dict, *, baseline: str, candidate: str,
+               notes: str = "", diverged: dict | None = None) -> tuple[Table, dict]:
+    """Long table of per-state RMSE per window and filter: seed 0, mean, std over the runs that did not diverge,
+    their count, the diverged runs, and on the candidate's rows the paired comparison with the baseline.
+
+    ``estimates``: filter name -> states (B, N, 4); ``windows``: label -> mask (N,); ``diverged``: filter name ->
+    (B,) divergence times (inf: did not). Returns the table and ``{(window, state): paired_lower(baseline, candidate)}``.
     """
     rows, comparisons = [], {}
+    diverged = diverged or {}
     for wlabel, mask in windows.items():
-        values = {f: rmse(est - x_true, mask) for f, est in estimates.items()}  # (B, 4)
+        with np.errstate(invalid="ignore", over="ignore"):
+            values = {f: rmse(est - x_true, mask) for f, est in estimates.items()}  # (B, 4)
         for j, s in enumerate(STATES):
-            row = {"window": wlabel, "state": STATE_LABELS[s]}
-            for f, v in values.items():
-                row[f"{f} seed0"] = float(v[0, j])
-            for f, v in values.items():
-                row[f"{f} mean"] = float(np.mean(v[:, j]))
-                row[f"{f} std"] = float(np.std(v[:, j], ddof=1)) if v.shape[0] > 1 else float("nan")
             cmp = paired_lower(values[baseline][:, j], values[candidate][:, j])
             comparisons[(wlabel, s)] = {**cmp, "a": values[baseline][:, j], "b": values[candidate][:, j]}
-            row[f"{candidate} lower (seeds)"] = f"{cmp['wins']}/{cmp['n']}"
-            row["Wilcoxon p (one-sided)"] = cmp["p"]
-            rows.append(row)
+            for f, v in values.items():
+                row = {"window": wlabel, "state": STATE_UNITS[s][0], "unit": STATE_UNITS[s][1], "filter": f,
+                       **{("RMSE " + k if k in ("seed0", "mean", "std") else k): x
+                          for k, x in summarise(v[:, j], diverged.get(f)).items()}}
+                row[f"{candidate} lower (seeds)"] = cmp["wins"] if f == candidate else np.nan
+                row["Wilcoxon p (one-sided)"] = cmp["p"] if f == candidate else np.nan
+                rows.append(row)
     return Table(name, title, pd.DataFrame(rows), notes=notes), comparisons
 
 

@@ -13,7 +13,8 @@ from ..control import ComputedTorque
 from ..loop import simulate
 from ..paper_scenarios import example
 from ..recording import Recording
-from ..reports import Table, seed0_mean_std
+from ..reports import Table, summarise
+from .common import diverged_at
 from ..sim_views import log_simulation, simulation_blueprint
 from .registry import ExperimentResult, RunContext, experiment
 
@@ -34,6 +35,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     result = simulate(scenario, controller, progress=ctx.progress)
 
     e = result.error  # (B, N+1, 2)
+    gone = diverged_at(result.t, result.x)
     after = result.t >= 2.0
     rows = []
     for j in range(2):
@@ -43,13 +45,13 @@ def run(ctx: RunContext) -> ExperimentResult:
             "max |u| [N m]": np.abs(result.u_applied[:, :, j]).max(axis=1),
         }
         for name, values in metrics.items():
-            rows.append({"joint": j + 1, "metric": name, **seed0_mean_std(values)})
+            rows.append({"joint": j + 1, "metric": name, **summarise(values, gone)})
     tracking = Table(
         "e0_example_tracking",
         "E0: computed-torque tracking of the example scenario (faults not compensated)",
         pd.DataFrame(rows),
         notes=f"Scenario `example` (reproduce/scenarios/example.toml), horizon {scenario.horizon} s, Te = {scenario.Te} s. "
-        "seed0 = first seed; mean and std over all seeds.",
+        "seed0 = first seed; mean and std over the runs that did not diverge.",
     )
     path = ctx.rrd_path("e0")
     with Recording(path, "e0", seed=seeds[0]) as rec:

@@ -14,19 +14,18 @@ the project's EKF is compared with filterpy's ExtendedKalmanFilter driven by the
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import rerun.blueprint as rrb
 
 from ..estimation.evaluation import (
-    STATE_LABELS, STATES, fmt, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
+    STATE_LABELS, STATES, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
     state_sensitivity_table, states_grid, stride_for,
 )
 from ..estimation.filterpy_baseline import run_filterpy_ekf
 from ..estimation.models import ArmEulerModel
 from ..paper_scenarios import ASSUMED_COVARIANCE, constant_noise
 from ..recording import Recording
-from ..reports import Claim, Table, seed0_mean_std
 from ..scenario import Scenario
+from .common import SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
@@ -56,62 +55,6 @@ def filterpy_check(sc: Scenario, sim, ours, t) -> str:
     )
 
 
-def noise_table(res, name: str, true_q: float, true_r: float) -> Table:
-    rq = res.q_hat_diag[:, -1]
-    rr_ = res.r_hat_diag[:, -1]
-    N = res.guard_r.shape[1] - 1
-    rows = []
-    for j, s in enumerate(("θ1", "θ2", "θ̇1", "θ̇2")):
-        rows.append({"quantity": f"Q̂[{s},{s}] at the end", "true": true_q if j >= 2 else 0.0, **seed0_mean_std(rq[:, j])})
-    for j in range(2):
-        rows.append({"quantity": f"R̂[y{j+1},y{j+1}] at the end", "true": true_r, **seed0_mean_std(rr_[:, j])})
-    for label, g in (("Eq. 15 guard share, R̂ updates", res.guard_r), ("Eq. 15 guard share, Q̂ updates", res.guard_q)):
-        rows.append({"quantity": label, "true": np.nan, **seed0_mean_std(g.sum(axis=1) / N)})
-    return Table(f"{name}_noise_estimates", f"{name.upper()}: the A-EKF's final noise estimates and guard use", pd.DataFrame(rows),
-                 notes="Q̂ is full-state (SPEC §2); the true process noise acts on the velocities only (D4), so the true Q̂ "
-                       "position entries are 0. Guard share = fraction of updates where Eq. 15 replaced the Algorithm 2 update.")
-
-
-def a_ekf_variants(extra: dict | None = None) -> dict:
-    """Sensitivity of the A-EKF to the reading of Algorithm 2 / Eq. 15 (paper profile; not claims)."""
-    base = dict(Q0=ASSUMED, R0=ASSUMED)
-    v = {
-        "a_ekf (Eq. 15 as printed; the table's A-EKF)": ("a_ekf", base),
-        "a_ekf, biased Sage-Husa fallback instead of Eq. 15": ("a_ekf", {**base, "guard": "biased"}),
-        "a_ekf, no guard": ("a_ekf", {**base, "guard": "off"}),
-        "a_ekf, R̂ adapted only (Q̂ = Q̂0)": ("a_ekf", {**base, "adapt": "r"}),
-        "ekf (Q̂ = R̂ = 1e-20; the table's EKF)": ("ekf", base),
-    }
-    v.update(extra or {})
-    return v
-
-
-SENSITIVITY_NOTES = (
-    "Sensitivity study, not a claim: the same recorded runs (the first {runs} seeds) filtered by variants of the "
-    "A-EKF. 'biased Sage-Husa fallback': when an update is not positive definite use (1 − Γ) R̂ + Γ ξξᵀ and "
-    "(1 − Γ) Q̂ + Γ K ξ ξᵀ Kᵀ instead of Eq. 15 (a common PD-preserving fallback, not in the paper). "
-    "Guard share = fraction of updates where the guard replaced the Algorithm 2 update. NaN = the filter diverged."
-)
-
-
-def rmse_claims(prefix: str, table_name: str, comparisons: dict, windows) -> list[Claim]:
-    claims = []
-    for w in windows:
-        per_state = [comparisons[(w, s)] for s in STATES]
-        ok = all(c["lower"] for c in per_state)
-        ev = "; ".join(
-            f"{STATE_LABELS[s]}: EKF {fmt(np.mean(c['a']))} vs A-EKF {fmt(np.mean(c['b']))}, A-EKF lower in {c['wins']}/{c['n']} seeds, p = {fmt(c['p'])}"
-            for s, c in zip(STATES, per_state)
-        )
-        claims.append(Claim(
-            id=f"{prefix}-rmse-{'all' if w.startswith('whole') else 'after1s'}",
-            statement=f"{table_name}: the A-EKF estimates every state with a lower RMSE than the EKF ({w})",
-            evidence=ev + " (mean RMSE over seeds; paired one-sided Wilcoxon signed-rank test, or all seeds when fewer than 6)",
-            reproduced=ok,
-        ))
-    return claims
-
-
 @experiment("e1", title="EKF vs A-EKF under constant noise statistics", reproduces="Table 5, Fig. 4")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -121,6 +64,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     t = sim.t
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
     check = filterpy_check(sc, sim, results["ekf"], t)
+    gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
     table, comparisons = rmse_table(
         "table5_rmse_constant_noise",
         "Table 5: RMSE of the state estimates under constant noise statistics (EKF vs A-EKF)",
@@ -128,7 +72,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         notes=(f"True Q = {TRUE_Q:g} I2 (velocities), R = {TRUE_R:g} I2 per sample; assumed Q̂0 = {ASSUMED:g} I4, "
                f"R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; horizon {sc.horizon:g} s, Te = {sc.Te:g} s, "
                f"{len(seeds)} seeds (seed0 = seed {seeds[0]}). Computed-torque tracking on the true state (D23); "
-               f"the filters read the saturated torque and the encoder measurements. " + check),
+               f"the filters read the saturated torque and the encoder measurements. " + check
+               + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
+        diverged=gone,
     )
     claims = rmse_claims("e1", "Table 5", comparisons, windows)
 

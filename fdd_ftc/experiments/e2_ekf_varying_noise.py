@@ -26,20 +26,24 @@ import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
 
+from ..claims import AllOf, Claim, Compare, Measurement
 from ..estimation.evaluation import (
-    STATE_LABELS, STATES, fmt, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
+    STATE_UNITS, STATES, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
     state_sensitivity_table, states_grid, stride_for,
 )
+from ..paper_scenarios import ASSUMED_COVARIANCE
 from ..recording import Recording
-from ..reports import Claim, Table
+from ..reports import Table, summarise
 from ..scenario import NoiseSchedule, NoiseSegment, Scenario
-from .e1_ekf_constant_noise import ASSUMED, FILTERS, SENSITIVITY_NOTES, a_ekf_variants, noise_table, rmse_claims
+from .common import SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
 LOW, HIGH = 1e-6, 1e-3  # SPEC §5, E2
 CHANGE_ON, CHANGE_OFF = 5.0, 15.0
 TRACK_NRMSE = 0.10
+ASSUMED = ASSUMED_COVARIANCE  # Q̂0, R̂0 as in E1
+FILTERS = ("ekf", "a_ekf")
 
 
 def noise_schedule() -> NoiseSchedule:
@@ -64,19 +68,21 @@ def phase_windows(t: np.ndarray) -> dict[str, np.ndarray]:
     return w
 
 
-def phase_table(t, x_true, estimates: dict) -> tuple[Table, dict]:
-    """Error RMS and normalised error RMS (error RMS / RMS of the true state) per noise phase."""
+def phase_table(t, x_true, estimates: dict, diverged: dict) -> tuple[Table, dict]:
+    """Error RMS and normalised error RMS (error RMS / RMS of the true state) per noise phase (long table)."""
     rows, nrmse = [], {}
     for wlabel, mask in phase_windows(t).items():
         signal = np.sqrt(np.mean(x_true[:, mask] ** 2, axis=1))  # (B, 4)
         for f, est in estimates.items():
-            r = rmse(est - x_true, mask)
+            with np.errstate(invalid="ignore", over="ignore"):
+                r = rmse(est - x_true, mask)
             nr = r / signal
             nrmse[(wlabel, f)] = {"rmse": r.mean(axis=0), "nrmse": nr.mean(axis=0)}
             for j, s in enumerate(STATES):
-                rows.append({"window": wlabel, "filter": f, "state": STATE_LABELS[s], "RMSE seed0": r[0, j],
-                             "RMSE mean": r[:, j].mean(), "RMSE std": r[:, j].std(ddof=1) if r.shape[0] > 1 else np.nan,
-                             "RMSE / RMS(state) mean": nr[:, j].mean()})
+                summary = summarise(r[:, j], diverged[f])
+                rows.append({"window": wlabel, "filter": f, "state": STATE_UNITS[s][0], "unit": STATE_UNITS[s][1],
+                             "RMSE seed0": summary.pop("seed0"), "RMSE mean": summary.pop("mean"), "RMSE std": summary.pop("std"),
+                             "RMSE / RMS(state) mean": summarise(nr[:, j], diverged[f])["mean"], **summary})
     table = Table("e2_rmse_by_noise_phase", "E2: estimation error per noise phase (Fig. 5 statements)", pd.DataFrame(rows),
                   notes=f"Tracking criterion: RMSE / RMS(state) < {TRACK_NRMSE:g} for every state; a filter that fails it in "
                         f"[5, 15) s is counted as diverged (unable to converge to the true values).")
@@ -84,22 +90,25 @@ def phase_table(t, x_true, estimates: dict) -> tuple[Table, dict]:
 
 
 def phase_claims(nrmse: dict) -> list[Claim]:
+    """The two Fig. 5 statements on the normalised error RMS per phase (mean over seeds, per state)."""
     before, during = "before the change [1, 5) s", "high noise [5, 15) s"
-    ekf_b, ekf_d, a_d = nrmse[(before, "ekf")], nrmse[(during, "ekf")], nrmse[(during, "a_ekf")]
-    tracks_before = bool(np.all(ekf_b["nrmse"] < TRACK_NRMSE))
-    diverges = bool(np.any(ekf_d["nrmse"] >= TRACK_NRMSE))
-    a_tracks = bool(np.all(a_d["nrmse"] < TRACK_NRMSE))
-    states = lambda v: ", ".join(f"{STATE_LABELS[s]} {fmt(x)}" for s, x in zip(STATES, v))
+    ms = {
+        "ekf_before": Measurement(nrmse[(before, "ekf")]["nrmse"], "EKF RMSE / RMS(state) on [1, 5) s"),
+        "ekf_during": Measurement(nrmse[(during, "ekf")]["nrmse"], "EKF RMSE / RMS(state) on [5, 15) s"),
+        "a_ekf_during": Measurement(nrmse[(during, "a_ekf")]["nrmse"], "A-EKF RMSE / RMS(state) on [5, 15) s"),
+    }
+    order = " (θ1, θ2, θ̇1, θ̇2)"
     return [
         Claim("e2-ekf-before-change", "Fig. 5: before the noise changes the EKF estimates the true states",
-              f"EKF RMSE / RMS(state) on [1, 5) s: {states(ekf_b['nrmse'])} (criterion < {TRACK_NRMSE:g} for every state)",
-              tracks_before),
+              {"ekf_before": ms["ekf_before"]}, Compare("ekf_before", "<", TRACK_NRMSE),
+              "EKF RMSE / RMS(state) on [1, 5) s: {ekf_before}" + order),
         Claim("e2-ekf-diverges-a-ekf-tracks",
               "Fig. 5: when the noise covariances change the EKF diverges while the A-EKF keeps estimating the states",
-              f"EKF RMSE / RMS(state) on [5, 15) s: {states(ekf_d['nrmse'])} (diverged: >= {TRACK_NRMSE:g} for some state) -> "
-              f"{'diverges' if diverges else 'does not diverge'}; A-EKF RMSE / RMS(state) on [5, 15) s: {states(a_d['nrmse'])} "
-              f"(tracking: < {TRACK_NRMSE:g} for every state) -> {'tracks' if a_tracks else 'does not track'}",
-              diverges and a_tracks),
+              {"ekf_during": ms["ekf_during"], "a_ekf_during": ms["a_ekf_during"]},
+              AllOf((Compare("ekf_during", ">=", TRACK_NRMSE, over="any"), Compare("a_ekf_during", "<", TRACK_NRMSE))),
+              "EKF RMSE / RMS(state) on [5, 15) s: {ekf_during}; A-EKF: {a_ekf_during}" + order,
+              notes=f"The EKF counts as diverged when some state's ratio is >= {TRACK_NRMSE:g}, a filter tracks when every "
+                    f"state's ratio is < {TRACK_NRMSE:g}."),
     ]
 
 
@@ -112,15 +121,18 @@ def run(ctx: RunContext) -> ExperimentResult:
     t = sim.t
     estimates = {f: r.states for f, r in results.items()}
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
+    gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
     table6, comparisons = rmse_table(
         "table6_rmse_varying_noise",
         "Table 6: RMSE of the state estimates under time-varying noise statistics (EKF vs A-EKF)",
         t, sim.x, estimates, windows, baseline="ekf", candidate="a_ekf",
         notes=(f"True Q = R = {LOW:g} I2 for t < {CHANGE_ON:g} s, {HIGH:g} I2 for {CHANGE_ON:g} <= t < {CHANGE_OFF:g} s, "
                f"{LOW:g} I2 after (D4); assumed Q̂0 = {ASSUMED:g} I4, R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; "
-               f"horizon {sc.horizon:g} s, {len(seeds)} seeds (seed0 = seed {seeds[0]})."),
+               f"horizon {sc.horizon:g} s, {len(seeds)} seeds (seed0 = seed {seeds[0]})."
+               + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
+        diverged=gone,
     )
-    phases, nrmse = phase_table(t, sim.x, estimates)
+    phases, nrmse = phase_table(t, sim.x, estimates, gone)
     claims = rmse_claims("e2", "Table 6", comparisons, windows) + phase_claims(nrmse)
 
     tables = [table6, phases, noise_table(results["a_ekf"], "e2", np.nan, np.nan)]

@@ -34,7 +34,8 @@ from ..estimation.fdd_metrics import (
 )
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, E3_TRUE_Q, E3_TRUE_R, constant_noise
 from ..recording import Recording
-from ..reports import Claim, Table
+from ..claims import REPRODUCED, AllOf, Claim, Compare, Measurement, Not, judge
+from ..reports import Table
 from ..scenario import Scenario
 from .registry import ExperimentResult, RunContext, experiment
 
@@ -71,20 +72,63 @@ def evaluate(t, rho_hat, rho_true, thresholds, events) -> dict:
             "rho_rmse": rho_rmse_steady(t, rho_hat, rho_true), "thresholds": tuple(thresholds)}
 
 
-def identifies(m: dict, events) -> tuple[bool, str]:
+def identification(key: str, label: str, m: dict, events) -> tuple[dict, AllOf, str]:
+    """Measurements, criterion and evidence of "``label`` identifies every fault" (module docstring).
+
+    Per event e: every seed isolates it (``isolated``) within ``MAX_DELAY`` of its onset (``delay``), and the
+    mean fault-size error over seeds is below the actuator's threshold; per actuator: the mean false-alarm share
+    of healthy time is below ``MAX_FALSE_SHARE``. Keys are prefixed with ``key``.
+    """
     ev = m["events"]
-    parts, ok = [], True
+    ms, terms, parts = {}, [], []
     for e, event in enumerate(events):
+        k = f"{key}_f{e + 1}"
         th = m["thresholds"][event.actuator - 1]
-        det = ev["isolated"][:, e] & (ev["delay"][:, e] <= MAX_DELAY)
-        size_ok = np.abs(np.nanmean(ev["size_error"][:, e])) < th
-        ok &= bool(det.all() and size_ok)
-        parts.append(f"{event.label}: isolated within {MAX_DELAY:g} s in {int(det.sum())}/{det.size} seeds, "
-                     f"mean delay {fmt(np.nanmean(ev['delay'][:, e]))} s, size error {fmt(np.nanmean(ev['size_error'][:, e]))}")
-    share = m["false_share"].mean(axis=0)
-    ok &= bool(np.all(share < MAX_FALSE_SHARE))
-    parts.append(f"false-alarm share of healthy time ρ1 {fmt(share[0])}, ρ2 {fmt(share[1])}")
-    return ok, "; ".join(parts)
+        delay = ev["delay"][:, e]
+        ms[f"{k}_isolated"] = Measurement(ev["isolated"][:, e], f"{label}: {event.label} isolated (per seed)")
+        ms[f"{k}_delay"] = Measurement(delay, f"{label}: {event.label} detection delay (per seed)", "s")
+        ms[f"{k}_in_time"] = Measurement(int(np.sum(ev["isolated"][:, e] & (delay <= MAX_DELAY))), "seeds isolated in time")
+        ms[f"{k}_mean_delay"] = Measurement(np.nanmean(delay) if np.isfinite(delay).any() else np.nan, "mean delay", "s")
+        size = np.nanmean(ev["size_error"][:, e]) if np.isfinite(ev["size_error"][:, e]).any() else np.nan
+        ms[f"{k}_size_error"] = Measurement(abs(size), f"{label}: |mean ρ̂ − ρ| for {event.label}")
+        ms[f"{k}_th"] = Measurement(th, f"threshold Th{event.actuator}")
+        terms += [Compare(f"{k}_isolated", "==", 1), Compare(f"{k}_delay", "<=", MAX_DELAY),
+                  Compare(f"{k}_size_error", "<", f"{k}_th")]
+        parts.append(f"{event.label}: isolated within {MAX_DELAY:g} s in {{{k}_in_time:d}}/{{n:d}} seeds, mean delay "
+                     f"{{{k}_mean_delay}} s, |size error| {{{k}_size_error}}")
+    ms[f"{key}_false_share"] = Measurement(m["false_share"].mean(axis=0), f"{label}: false-alarm share of healthy time (ρ1, ρ2)")
+    ms["n"] = Measurement(ev["isolated"].shape[0], "seeds")
+    terms.append(Compare(f"{key}_false_share", "<", MAX_FALSE_SHARE))
+    parts.append(f"false-alarm share of healthy time (ρ1, ρ2) {{{key}_false_share}}")
+    return ms, AllOf(tuple(terms)), "; ".join(parts)
+
+
+def e3_claims(all_metrics: dict, calibrations: dict, events) -> list[Claim]:
+    """The three E3 claims from the FDD metrics of both filters at both thresholds."""
+    a_ms, a_crit, a_ev = identification("a_aekf", "A-AEKF", all_metrics[("a_aekf", "paper")], events)
+    e_ms, e_crit, e_ev = identification("aekf", "AEKF", all_metrics[("aekf", "paper")], events)
+    e_rmse = all_metrics[("aekf", "paper")]["rho_rmse"].mean(axis=0)
+    ca_ms, ca_crit, ca_ev = identification("a_aekf_cal", "A-AEKF", all_metrics[("a_aekf", "calibrated")], events)
+    ce_ms, ce_crit, ce_ev = identification("aekf_cal", "AEKF", all_metrics[("aekf", "calibrated")], events)
+    th_a, th_e = calibrations["a_aekf"].thresholds, calibrations["aekf"].thresholds
+    return [
+        Claim("e3-a-aekf-identifies", "Fig. 6: the A-AEKF detects the time, size and location of both faults "
+              "(paper thresholds Th = (0.05, 0.06))", a_ms, a_crit, a_ev),
+        Claim("e3-aekf-fails", "Fig. 6: the AEKF (fixed, wrong noise statistics) cannot estimate the fault parameters accurately",
+              {**e_ms, "aekf_rho_rmse": Measurement(e_rmse, "AEKF ρ̂ RMSE on steady windows (ρ1, ρ2)")}, Not(e_crit),
+              "AEKF with Th = (0.05, 0.06): " + e_ev + "; ρ̂ RMSE on steady windows {aekf_rho_rmse}",
+              notes="The claim holds when the AEKF does not identify the faults by E3's criterion (see e3-calibrated for the "
+                    "AEKF with calibrated thresholds)."),
+        Claim("e3-calibrated", "Sec. II-A.3: with thresholds calibrated on fault-free runs (D12) the A-AEKF identifies "
+              "both faults and the AEKF does not", {**ca_ms, **ce_ms}, AllOf((ca_crit, Not(ce_crit))),
+              f"A-AEKF Th = ({fmt(th_a[0])}, {fmt(th_a[1])}): {ca_ev}. AEKF Th = ({fmt(th_e[0])}, {fmt(th_e[1])}): {ce_ev}"),
+    ]
+
+
+def _identifies(m: dict, events) -> bool:
+    """The identification criterion of one filter's metrics, as a plain bool (sensitivity table)."""
+    ms, crit, _ = identification("f", "", m, events)
+    return judge(crit, ms) == REPRODUCED
 
 
 def metrics_table(all_metrics: dict, events) -> Table:
@@ -93,12 +137,12 @@ def metrics_table(all_metrics: dict, events) -> Table:
         ev = m["events"]
         for e, event in enumerate(events):
             rows.append({
-                "filter": f, "thresholds": thl, "Th": f"({fmt(m['thresholds'][0])}, {fmt(m['thresholds'][1])})",
-                "fault": event.label, "detected (seeds)": f"{int(ev['detected'][:, e].sum())}/{ev['detected'].shape[0]}",
-                "isolated (seeds)": f"{int(ev['isolated'][:, e].sum())}/{ev['isolated'].shape[0]}",
+                "filter": f, "thresholds": thl, "fault": event.label, "actuator": event.actuator,
+                "Th of the actuator": m["thresholds"][event.actuator - 1], "runs": int(ev["detected"].shape[0]),
+                "detected runs": int(ev["detected"][:, e].sum()), "isolated runs": int(ev["isolated"][:, e].sum()),
                 "delay seed0 [s]": ev["delay"][0, e], "delay mean [s]": np.nanmean(ev["delay"][:, e]) if np.isfinite(ev["delay"][:, e]).any() else np.nan,
                 "false alarm before onset mean [s]": ev["false_alarm_before"][:, e].mean(),
-                "size error mean": np.nanmean(ev["size_error"][:, e]),
+                "size error mean": np.nanmean(ev["size_error"][:, e]) if np.isfinite(ev["size_error"][:, e]).any() else np.nan,
             })
     return Table("e3_fdd_events", "E3: fault detection, isolation and size per fault (AEKF vs A-AEKF)", pd.DataFrame(rows),
                  notes=f"Delay from the onset to the first flag on the faulty actuator; isolated = detected while no healthy "
@@ -141,7 +185,7 @@ def sensitivity_table(t, sim, events) -> Table:
     for label, res in results.items():
         with np.errstate(invalid="ignore", over="ignore"):
             m = evaluate(t, res.rho_hat, sim.rho[: res.rho_hat.shape[1]], PAPER_THRESHOLDS, events)
-            ok, _ = identifies(m, events)
+            ok = _identifies(m, events)
         r = m["rho_rmse"]
         N = res.guard_r.shape[1] - 1
         rows.append({"variant": label, "runs": r.shape[0], "ρ̂1 RMSE steady": float(np.mean(r[:, 0])), "ρ̂2 RMSE steady": float(np.mean(r[:, 1])),
@@ -232,27 +276,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         m["thresholds"] = th
         all_metrics[(f, "calibrated")] = m
 
-    claims = []
-    verdicts = {}
-    for thl in ("paper", "calibrated"):
-        for f in FILTERS:
-            verdicts[(f, thl)] = identifies(all_metrics[(f, thl)], events)
-    a_ok, a_ev = verdicts[("a_aekf", "paper")]
-    e_ok, e_ev = verdicts[("aekf", "paper")]
-    claims.append(Claim("e3-a-aekf-identifies", "Fig. 6: the A-AEKF detects the time, size and location of both faults "
-                        "(paper thresholds Th = (0.05, 0.06))", a_ev, a_ok))
-    e_rmse = all_metrics[("aekf", "paper")]["rho_rmse"].mean(axis=0)
-    claims.append(Claim("e3-aekf-fails", "Fig. 6: the AEKF (fixed, wrong noise statistics) cannot estimate the fault parameters accurately",
-                        f"AEKF {'identifies' if e_ok else 'does not identify'} the faults with Th = (0.05, 0.06): " + e_ev
-                        + f"; its ρ̂ RMSE on steady windows is ({fmt(e_rmse[0])}, {fmt(e_rmse[1])}) (see e3-calibrated for "
-                        "the AEKF with calibrated thresholds)", not e_ok))
-    ca_ok, ca_ev = verdicts[("a_aekf", "calibrated")]
-    ce_ok, ce_ev = verdicts[("aekf", "calibrated")]
-    th_a, th_e = calibrations["a_aekf"].thresholds, calibrations["aekf"].thresholds
-    claims.append(Claim("e3-calibrated", "Sec. II-A.3: with thresholds calibrated on fault-free runs (D12) the A-AEKF identifies "
-                        "both faults and the AEKF does not",
-                        f"A-AEKF Th = ({fmt(th_a[0])}, {fmt(th_a[1])}): {ca_ev}. AEKF Th = ({fmt(th_e[0])}, {fmt(th_e[1])}): {ce_ev}",
-                        ca_ok and not ce_ok))
+    claims = e3_claims(all_metrics, calibrations, events)
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)

@@ -27,12 +27,8 @@ The blueprint has one tab per case.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
-import rerun as rr
 import rerun.blueprint as rrb
 
 from ..control import metrics as M
@@ -41,12 +37,14 @@ from ..control.gains import NTSCGains, SMCGains
 from ..control.ntsc import torque_for_acceleration
 from ..errors import ConfigError
 from ..loop import SimResult, simulate
-from ..paper_scenarios import E3_FAULTS, E3_TRUE_Q, E3_TRUE_R, constant_noise
+from ..claims import AllOf, Claim, Compare, Measurement
+from ..paper_scenarios import E3_FAULTS, constant_noise
 from ..parallel import map_tasks
 from ..recording import Recording
-from ..reports import Claim, Table, format_array
-from ..sim_views import arm_strips, fault_events
+from ..reports import Table, summarise
+from ..sim_views import fault_events
 from ..scenario import Scenario
+from .common import COLORS, E3_Q, E3_R, diverged_at, log_arm, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=5.0, seeds=2), "paper": dict(horizon=20.0, seeds=20)}
@@ -56,7 +54,6 @@ CONTROLLERS = ("smc", "ntsc")
 # isolates the control law's own chattering from its reaction to the process noise
 EXTRA_RUNS = (("nominal", "ntsc_printed"), ("noise_free", "smc"), ("noise_free", "ntsc"))
 DM = 0.1  # disturbance amplitude of the disturbed cases (SPEC §5)
-E3_Q, E3_R = E3_TRUE_Q, E3_TRUE_R  # E3's true noise (SPEC §5)
 METRIC_LABELS = {
     "rmse": "RMSE e [rad]",
     "iae": "IAE [rad s]",
@@ -65,8 +62,6 @@ METRIC_LABELS = {
     "chattering": "chattering Σ|Δu| [N m]",
     "t_reach": "time to |e| < 0.01 rad [s]",
 }
-COLORS = {"smc": (230, 120, 30), "ntsc": (40, 120, 230), "ntsc_printed": (120, 60, 200), "smc_ftc": (200, 60, 160), "ntsc_ftc": (20, 170, 90),
-          "reference": (150, 150, 150)}
 
 
 # -- set-up ----------------------------------------------------------------------------------------------
@@ -84,38 +79,6 @@ def case_scenario(case: str, horizon: float, seeds) -> Scenario:
     if case == "faults":
         return base.with_(disturbance=DM, faults=tuple(f for f in E3_FAULTS if f.start <= horizon))
     raise ConfigError("case", case, f"must be one of {CASES}")
-
-
-def load_tuned_gains(path: Path) -> NTSCGains | None:
-    """E7's tuned NTSC gains, or None if the file does not exist.
-
-    Accepted JSON: ``{"ntsc": {"beta": .., "mu": .., "p": .., "q": ..}}`` or the same keys at the top level;
-    each value a scalar or a per-joint pair. Other keys are ignored; a malformed file is an error.
-    """
-    path = Path(path)
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ConfigError("tuned gains", str(path), f"is not valid JSON ({exc})") from None
-    data = data.get("ntsc", data) if isinstance(data, dict) else data
-    if not isinstance(data, dict) or not {"beta", "mu"} <= set(data):
-        raise ConfigError("tuned gains", str(path), "needs an 'ntsc' table with at least 'beta' and 'mu'")
-    kw = {k: data[k] for k in ("beta", "mu", "p", "q", "eps", "phi") if k in data}
-    return NTSCGains(**kw)
-
-
-def ntsc_gains(ctx: RunContext) -> tuple[NTSCGains, str]:
-    """The NTSC gains to use and a note saying where they came from."""
-    path = Path(ctx.out_dir) / "tuned_gains.json"
-    tuned = load_tuned_gains(path)
-    if tuned is None:
-        return NTSCGains(), "NTSC gains: SPEC §3 defaults (β = 5, p = 5, q = 3, μ = 0.05; E7's tuned gains not found)"
-    return tuned, (
-        f"NTSC gains: E7's tuned gains from {path} (β = {np.round(tuned.beta, 4).tolist()}, "
-        f"μ = {np.round(tuned.mu, 4).tolist()}, p/q = {tuned.p.tolist()}/{tuned.q.tolist()})"
-    )
 
 
 def build_controller(name: str, scenario: Scenario, gains: NTSCGains):
@@ -137,25 +100,13 @@ def _simulate_case(case: str, controller: str, horizon: float, seeds: tuple, gai
 # -- metrics and tables --------------------------------------------------------------------------------
 
 
-def summarise(values) -> dict[str, float]:
-    """Seed 0 (the paper's single run), Monte Carlo mean and sample std over the finite values, and their count."""
-    v = np.asarray(values, dtype=float).reshape(-1)
-    f = v[np.isfinite(v)]
-    return {
-        "seed0": float(v[0]),
-        "mean": float(f.mean()) if f.size else float("nan"),
-        "std": float(f.std(ddof=1)) if f.size > 1 else float("nan"),
-        "n": int(f.size),
-    }
-
-
-def metric_rows(metrics: dict[str, np.ndarray], **keys) -> list[dict]:
-    """Long-format rows ``{**keys, joint, metric, seed0, mean, std, n}`` from ``{name: (S, 2)}``."""
+def metric_rows(metrics: dict[str, np.ndarray], diverged=None, **keys) -> list[dict]:
+    """Long-format rows ``{**keys, joint, metric, seed0, mean, std, runs, diverged runs, ...}`` from ``{name: (S, 2)}``."""
     rows = []
     for j in range(2):
         for name, label in METRIC_LABELS.items():
             if name in metrics:
-                rows.append({**keys, "joint": j + 1, "metric": label, **summarise(metrics[name][:, j])})
+                rows.append({**keys, "joint": j + 1, "metric": label, **summarise(metrics[name][:, j], diverged)})
     return rows
 
 
@@ -166,12 +117,6 @@ def reference_torque(scenario: Scenario) -> np.ndarray:
 
 
 # -- recording -------------------------------------------------------------------------------------------
-
-
-def log_arm(rec: Recording, entity: str, t: np.ndarray, theta: np.ndarray, arm, Te: float, color) -> None:
-    """The arm as 2-D line strips over time, downsampled to ~50 Hz, in a fixed colour."""
-    rec.line_strips(entity, *arm_strips(t, theta, arm, Te))
-    rec.stream.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=[0.015]), static=True)
 
 
 def log_controller_run(rec: Recording, prefix: str, name: str, r: SimResult, run: int = 0) -> None:
@@ -213,19 +158,27 @@ def blueprint() -> rrb.Blueprint:
 # -- claims ----------------------------------------------------------------------------------------------
 
 
+CHATTER_FREE, CHATTERS = 1.5, 5.0  # torque total variation / u_ref's: at most (chattering-free), at least (chatters)
+
+
 def _chattering_claim(cid: str, case: str, what: str, mets: dict, u_ref_tv: np.ndarray) -> Claim:
     """NTSC chattering-free (total variation <= 1.5 x u_ref's) where SMC chatters (>= 5 x), for t >= 2 s."""
     tv = {c: mets[(case, c, "after")]["chattering"] / u_ref_tv for c in CONTROLLERS}  # (S, 2)
     ratio = mets[(case, "smc", "after")]["chattering"] / mets[(case, "ntsc", "after")]["chattering"]
     n = tv["ntsc"].shape[0]
+    ms = {
+        "ntsc_tv": Measurement(tv["ntsc"], "NTSC torque total variation / u_ref's (per run and joint)"),
+        "smc_tv": Measurement(tv["smc"], "SMC torque total variation / u_ref's (per run and joint)"),
+        "ntsc_tv_mean": Measurement(tv["ntsc"].mean(0), "mean per joint"), "ntsc_tv_max": Measurement(tv["ntsc"].max(), "max"),
+        "smc_tv_mean": Measurement(tv["smc"].mean(0), "mean per joint"), "smc_tv_min": Measurement(tv["smc"].min(), "min"),
+        "ratio": Measurement(ratio.mean(0), "chattering-index ratio SMC/NTSC per joint"),
+    }
     return Claim(
-        cid,
-        "NTSC is chattering-free where SMC chatters (Sec. I, II-B, III-C)",
+        cid, "NTSC is chattering-free where SMC chatters (Sec. I, II-B, III-C)", ms,
+        AllOf((Compare("ntsc_tv", "<=", CHATTER_FREE), Compare("smc_tv", ">=", CHATTERS))),
         f"{what}, t >= 2 s, {n} run(s): total variation of the applied torque / that of the exact-tracking torque u_ref: "
-        f"NTSC {tv['ntsc'].mean(0).round(2).tolist()} (max {tv['ntsc'].max():.3g}), SMC {tv['smc'].mean(0).round(1).tolist()} "
-        f"(min {tv['smc'].min():.3g}) per joint; chattering-index ratio SMC/NTSC {ratio.mean(0).round(1).tolist()}. "
-        "Criterion: NTSC <= 1.5 x u_ref's and SMC >= 5 x u_ref's in every run and joint.",
-        bool(np.all(tv["ntsc"] <= 1.5) and np.all(tv["smc"] >= 5.0)),
+        "NTSC {ntsc_tv_mean} (max {ntsc_tv_max}), SMC {smc_tv_mean} (min {smc_tv_min}) per joint; chattering-index ratio "
+        "SMC/NTSC {ratio}",
     )
 
 
@@ -236,47 +189,44 @@ def _claims(res: dict, mets: dict, u_ref_tv: np.ndarray, seeds: list[int]) -> li
         _chattering_claim("e4-chattering-noisy", "nominal", f"nominal case with E3's process noise Q = {E3_Q:g} I2", mets, u_ref_tv),
     ]
     # accuracy after the transient, nominal and disturbed
-    parts, ok = [], True
+    ms, terms, parts = {}, [], []
     for case in ("nominal", "disturbance"):
-        r_s = mets[(case, "smc", "after")]["rmse"].mean(0)
-        r_n = mets[(case, "ntsc", "after")]["rmse"].mean(0)
-        w_s, w_n = mets[(case, "smc", "all")]["rmse"].mean(0), mets[(case, "ntsc", "all")]["rmse"].mean(0)
-        ok &= bool(np.all(r_n <= r_s))
-        parts.append(
-            f"{case}: RMSE(t >= 2 s) NTSC {format_array(r_n)} vs SMC {format_array(r_s)} rad "
-            f"(whole horizon, start-up transient included: NTSC {format_array(w_n)} vs SMC {format_array(w_s)})"
-        )
+        for c in CONTROLLERS:
+            ms[f"{c}_{case}"] = Measurement(mets[(case, c, "after")]["rmse"].mean(0), f"{c.upper()} mean RMSE after 2 s, {case}", "rad")
+            ms[f"{c}_{case}_all"] = Measurement(mets[(case, c, "all")]["rmse"].mean(0), f"{c.upper()} mean RMSE, whole horizon, {case}", "rad")
+        terms.append(Compare(f"ntsc_{case}", "<=", f"smc_{case}"))
+        parts.append(f"{case}: RMSE(t >= 2 s) NTSC {{ntsc_{case}}} vs SMC {{smc_{case}}} rad (whole horizon, start-up transient "
+                     f"included: NTSC {{ntsc_{case}_all}} vs SMC {{smc_{case}_all}})")
     claims.append(Claim(
-        "e4-accuracy",
-        "NTSC tracks more accurately than conventional SMC (Sec. III-C)",
-        "; ".join(parts) + f" (mean of {n} seeds, per joint). Criterion: NTSC's mean RMSE after the 2 s transient <= SMC's "
-        "for both joints in both cases.",
-        ok,
+        "e4-accuracy", "NTSC tracks more accurately than conventional SMC (Sec. III-C)", ms, AllOf(tuple(terms)),
+        "; ".join(parts) + f" (mean of {n} seeds, per joint)",
     ))
     # robustness to the disturbance
     mx = mets[("disturbance", "ntsc", "all")]["max_abs_after"]
     claims.append(Claim(
-        "e4-robustness",
-        "NTSC is robust to the bounded disturbance d(t) = 0.1 [sin 2t, cos 2t] (Sec. III-C)",
-        f"max |e| after 2 s with dm = 0.1: NTSC {mx.max(0).round(6).tolist()} rad (worst of {n} seeds, per joint); "
-        f"without disturbance {mets[('nominal', 'ntsc', 'all')]['max_abs_after'].max(0).round(6).tolist()}. "
-        "Criterion: below the 0.01 rad tolerance in every run.",
-        bool(np.all(mx < M.SETTLE_TOL)),
+        "e4-robustness", "NTSC is robust to the bounded disturbance d(t) = 0.1 [sin 2t, cos 2t] (Sec. III-C)",
+        {"max_abs": Measurement(mx, "NTSC max |e| after 2 s with dm = 0.1 (per run and joint)", "rad"),
+         "worst": Measurement(mx.max(0), "worst run per joint", "rad"),
+         "worst_nominal": Measurement(mets[("nominal", "ntsc", "all")]["max_abs_after"].max(0), "without disturbance", "rad")},
+        Compare("max_abs", "<", M.SETTLE_TOL),
+        f"max |e| after 2 s with dm = 0.1: NTSC {{worst:.6g}} rad (worst of {n} seeds, per joint); without disturbance "
+        "{worst_nominal:.6g}",
     ))
     # faults without FTC degrade both controllers
     if ("faults", "ntsc", "fault") in mets:
-        parts, ok = [], True
+        ms, terms = {}, []
         for c in CONTROLLERS:
             after = mets[("faults", c, "fault")]["max_abs_after"]
-            ok &= bool(np.all(after.max(axis=1) > M.SETTLE_TOL))
-            parts.append(f"{c.upper()} {after.mean(0).round(3).tolist()}")
+            ms[f"{c}_worst_joint"] = Measurement(after.max(axis=1), f"{c.upper()} max |e| after the onset, worse joint (per run)", "rad")
+            ms[f"{c}_mean"] = Measurement(after.mean(0), f"{c.upper()} mean max |e| per joint", "rad")
+            terms.append(Compare(f"{c}_worst_joint", ">", M.SETTLE_TOL))
         first = min(f.start for f in res[("faults", "ntsc")].scenario.faults)
         claims.append(Claim(
-            "e4-faults-degrade",
-            "Without fault tolerance, actuator faults degrade tracking (motivation of the active FTC, Sec. I)",
-            f"E3's faults (first onset {first:g} s), no FTC: mean max |e| after the onset per joint: " + ", ".join(parts)
-            + f" rad ({n} seeds). Criterion: every run of both controllers leaves the 0.01 rad band.",
-            ok,
+            "e4-faults-degrade", "Without fault tolerance, actuator faults degrade tracking (motivation of the active FTC, Sec. I)",
+            ms, AllOf(tuple(terms)),
+            f"E3's faults (first onset {first:g} s), no FTC: mean max |e| after the onset per joint: SMC {{smc_mean}}, "
+            f"NTSC {{ntsc_mean}} rad ({n} seeds)",
+            notes="Every run of both controllers must leave the 0.01 rad band.",
         ))
     return claims
 
@@ -289,7 +239,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     horizon = prof["horizon"]
-    gains, gains_note = ntsc_gains(ctx)
+    gains, gains_note, gains_source = ntsc_gains(ctx)
     keys = [(case, c) for case in CASES for c in CONTROLLERS] + list(EXTRA_RUNS)
     tasks = [(case, c, horizon, tuple(seeds), gains) for case, c in keys]
     sims = map_tasks(_simulate_case, tasks, ctx.jobs)  # one task a worker at a time; results in task order
@@ -304,9 +254,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         if r.scenario.faults:
             onset = min(f.start for f in r.scenario.faults)
             mets[(case, c, "fault")] = {"max_abs_after": M.max_abs_after(r.t, e, onset)}
-        rows += metric_rows(mets[(case, c, "all")], case=case, controller=c)
+        gone = diverged_at(r.t, r.x, r.u_applied)
+        rows += metric_rows(mets[(case, c, "all")], gone, case=case, controller=c)
         rows += [
-            {"case": case, "controller": c, "joint": j + 1, "metric": "RMSE e after 2 s [rad]", **summarise(mets[(case, c, "after")]["rmse"][:, j])}
+            {"case": case, "controller": c, "joint": j + 1, "metric": "RMSE e after 2 s [rad]", **summarise(mets[(case, c, "after")]["rmse"][:, j], gone)}
             for j in range(2)
         ]
     order = {k: i for i, k in enumerate((*CASES, "noise_free"))}
@@ -328,7 +279,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "the horizon only; noise_free = nominal without noise (one run). ntsc_printed = NTSC with the printed Eq. 25 "
             f"exponent 1 − q/p (D14). SMC: λ = k = 5. {gains_note}; D14 ε = 1e-3, D15 dm tanh(ψ/φ) with the case's dm, "
             "φ = 0.01. Metrics on the applied torque; time to reach = first time after which |e| stays < 0.01 rad "
-            "(mean over the n runs that settled). seed0 = first seed; mean ± std over all seeds. "
+            "(mean over the runs that settled, counted in `runs`). seed0 = first seed; mean ± std over the runs with a finite value. "
             f"Total variation of the exact-tracking torque u_ref for t >= 2 s: {u_ref_tv[0].round(2).tolist()} N m."
         ),
     )
@@ -347,4 +298,4 @@ def run(ctx: RunContext) -> ExperimentResult:
                 times, texts = fault_events(r0.scenario)
                 rec.text_events(f"{case}/events", times, texts, level="WARN")
         rec.blueprint(blueprint())
-    return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds)
+    return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source})

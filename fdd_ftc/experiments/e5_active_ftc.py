@@ -65,10 +65,11 @@ from ..loop import SimResult, simulate
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, constant_noise
 from ..parallel import map_tasks
 from ..recording import Recording
-from ..reports import Claim, Table, format_array
+from ..claims import AllOf, Claim, Compare, Measurement
+from ..reports import Table, summarise
 from ..scenario import Fault, Scenario
 from ..sim_views import fault_events
-from .e4_smc_vs_ntsc import COLORS, E3_Q, E3_R, log_arm, ntsc_gains, summarise
+from .common import COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 FILTER = "a_aekf"
@@ -137,11 +138,6 @@ def simulate_variant(name: str, sc: Scenario, gains: NTSCGains) -> SimResult:
     # a diverging filter overflows to inf/NaN; that is a result (counted in the table notes), not a warning
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return simulate(sc, controller, feedback=v.feedback, **kw)
-
-
-def diverged(r: SimResult) -> int:
-    """Number of runs whose true state became non-finite."""
-    return int(np.sum(~np.all(np.isfinite(r.x), axis=(1, 2))))
 
 
 # -- windows ---------------------------------------------------------------------------------------------
@@ -233,101 +229,85 @@ def blueprint(names) -> rrb.Blueprint:
 # -- claims ----------------------------------------------------------------------------------------------
 
 
-def _ratio_text(a: np.ndarray, b: np.ndarray) -> str:
-    return format_array(np.asarray(a) / np.asarray(b))
-
-
 def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
+    """The E5 claims from the per-window metrics ``wm[variant][window]`` (mean over seeds, per joint)."""
     n = len(seeds)
     keys = [window_name(w) for w in wins]
     pre = next((k for k, w in zip(keys, wins) if w[2] == "fault-free"), None)
     faulty = [k for k, w in zip(keys, wins) if w[2] not in ("fault-free", "start-up")]
     if pre is None or not faulty:
         return []
-    rm = lambda v, k: wm[v][k]["rmse"].mean(0)  # mean over seeds, per joint
+    rm = lambda v, k: wm[v][k]["rmse"].mean(0)  # mean over seeds, per joint (NaN if a run diverged)
+    per_window = lambda v: np.array([rm(v, k) for k in faulty])  # (faulty windows, 2)
+    windows_text = "; ".join(f"w{i + 1} = {k}" for i, k in enumerate(faulty))
     claims = []
 
-    def degradation(v):  # (n_faulty, 2): RMSE in each faulty window / pre-fault RMSE
-        return np.array([rm(v, k) / rm(v, pre) for k in faulty])
-
     if "ntsc" in names:
-        d = degradation("ntsc")
         claims.append(Claim(
-            "e5-no-ftc-degrades",
-            "Without FTC, the NTSC's tracking degrades after the actuator faults (Sec. II-D)",
-            f"NTSC without FTC, A-AEKF state feedback: RMSE per faulty window / fault-free RMSE {pre}: "
-            + "; ".join(f"{k}: {format_array(x)}" for k, x in zip(faulty, d))
-            + f" (per joint, mean of {n} seeds); fault-free RMSE {format_array(rm('ntsc', pre))} rad. "
-            f"Criterion: the loop tracks before the faults (RMSE < {TRACK_RMSE} rad) and the ratio is > 2 in some faulty "
-            "window for some joint.",
-            bool(np.all(rm("ntsc", pre) < TRACK_RMSE) and np.any(d > 2.0)),
+            "e5-no-ftc-degrades", "Without FTC, the NTSC's tracking degrades after the actuator faults (Sec. II-D)",
+            {"pre": Measurement(rm("ntsc", pre), f"NTSC fault-free RMSE {pre}", "rad"),
+             "ratio": Measurement(per_window("ntsc") / rm("ntsc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)")},
+            AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", 2.0, over="any"))),
+            "NTSC without FTC, A-AEKF state feedback: RMSE per faulty window / fault-free RMSE (window x joint) {ratio}; "
+            "fault-free RMSE {pre} rad",
+            notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds. The loop must track before the faults "
+                  f"(RMSE < {TRACK_RMSE} rad) and degrade by more than 2x in some faulty window.",
         ))
     for v, cid in (("ntsc_ftc", "e5-ftc-keeps-tracking"), ("ntsc_ftc_ideal", "e5-ideal-ftc-keeps-tracking")):
         if v in names:
-            d = degradation(v)
             claims.append(Claim(
-                cid,
-                "NTSC-FTC keeps tracking after the faults as before them (Theorem 1, Sec. II-D)"
+                cid, "NTSC-FTC keeps tracking after the faults as before them (Theorem 1, Sec. II-D)"
                 + (" — ideal FDD and state" if v.endswith("ideal") else " — A-AEKF + decision in the loop"),
-                f"{VARIANTS[v].label}: RMSE per faulty window / fault-free RMSE: "
-                + "; ".join(f"{k}: {format_array(x)}" for k, x in zip(faulty, d))
-                + f" (per joint, mean of {n} seeds); absolute RMSE fault-free {format_array(rm(v, pre))} rad, "
-                f"worst faulty window {format_array(np.max([rm(v, k) for k in faulty], axis=0))} rad. "
-                f"Criterion: ratio <= 2 and RMSE < {TRACK_RMSE} rad in every faulty window for both joints.",
-                bool(np.all(d <= 2.0) and all(np.all(rm(v, k) < TRACK_RMSE) for k in faulty)),
+                {"ratio": Measurement(per_window(v) / rm(v, pre), "RMSE per faulty window / fault-free RMSE (window, joint)"),
+                 "faulty": Measurement(per_window(v), "RMSE per faulty window (window, joint)", "rad"),
+                 "pre": Measurement(rm(v, pre), "fault-free RMSE", "rad")},
+                AllOf((Compare("ratio", "<=", 2.0), Compare("faulty", "<", TRACK_RMSE))),
+                f"{VARIANTS[v].label}: RMSE per faulty window / fault-free RMSE (window x joint) {{ratio}}; absolute RMSE "
+                "fault-free {pre} rad, per faulty window {faulty} rad",
+                notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds.",
             ))
     ref = "ntsc_ftc_true_rho" if "ntsc_ftc_true_rho" in names else "ntsc_ftc_ideal"
     if "ntsc_ftc" in names and ref in names:
-        ratio = np.array([rm("ntsc_ftc", k) / rm(ref, k) for k in faulty])
-        extra = ""
-        if "ntsc_ftc_aekf" in names:
-            extra += "; for reference, the AEKF loop (ntsc_ftc_aekf, not in the paper) / the same: " + "; ".join(
-                f"{k}: {_ratio_text(rm('ntsc_ftc_aekf', k), rm(ref, k))}" for k in faulty)
-        for v in ("ntsc_ftc_fdd_a_aekf", "ntsc_ftc_fdd_aekf"):
-            if v in names and "ntsc_ftc_ideal" in names:
-                extra += f"; FDD only in the loop ({v}: true state, filter ρ̂ and flags), RMSE in rad: " + "; ".join(
-                    f"{k}: {format_array(rm(v, k))}" for k in faulty)
-        if ref != "ntsc_ftc_ideal" and "ntsc_ftc_ideal" in names:
-            extra = "; vs true state and true ρ: " + "; ".join(
-                f"{k}: {_ratio_text(rm('ntsc_ftc', k), rm('ntsc_ftc_ideal', k))}" for k in faulty)
+        ms = {"ratio": Measurement(per_window("ntsc_ftc") / per_window(ref), f"RMSE of ntsc_ftc / {ref} per faulty window (window, joint)"),
+              "faulty": Measurement(per_window("ntsc_ftc"), "ntsc_ftc RMSE per faulty window (window, joint)", "rad")}
+        template = f"RMSE of ntsc_ftc / {ref} ({VARIANTS[ref].label}) per faulty window (window x joint): {{ratio}}; ntsc_ftc's RMSE {{faulty}} rad"
+        for v in ("ntsc_ftc_aekf", "ntsc_ftc_fdd_a_aekf", "ntsc_ftc_fdd_aekf", "ntsc_ftc_ideal"):
+            if v in names and v != ref:
+                ms[v] = Measurement(per_window(v), f"{v} RMSE per faulty window (for reference, not judged)", "rad")
+                template += f"; {v} ({VARIANTS[v].label}) {{{v}}} rad"
         claims.append(Claim(
             "e5-close-to-ideal",
             "With the A-AEKF and the decision logic in the loop, NTSC-FTC performs close to FTC with perfect fault knowledge",
-            f"RMSE of ntsc_ftc / {ref} ({VARIANTS[ref].label}) per faulty window: "
-            + "; ".join(f"{k}: {format_array(x)}" for k, x in zip(faulty, ratio)) + extra
-            + f" (per joint, mean of {n} seeds); ntsc_ftc's worst faulty-window RMSE "
-            f"{format_array(np.max([rm('ntsc_ftc', k) for k in faulty], axis=0))} rad. Criterion: ratio <= 1.5 "
-            f"and ntsc_ftc's RMSE < {TRACK_RMSE} rad (the loop tracks at all) in every faulty window for both joints.",
-            bool(np.all(ratio <= 1.5) and all(np.all(rm("ntsc_ftc", k) < TRACK_RMSE) for k in faulty)),
+            ms, AllOf((Compare("ratio", "<=", 1.5), Compare("faulty", "<", TRACK_RMSE))), template,
+            notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds; the loop must also track at all "
+                  f"(RMSE < {TRACK_RMSE} rad).",
         ))
     if "ntsc_ftc" in names and "smc_ftc" in names:
-        r_n = np.array([rm("ntsc_ftc", k) for k in faulty])
-        r_s = np.array([rm("smc_ftc", k) for k in faulty])
         ch = lambda v: np.sum([wm[v][k]["chattering"].mean(0) for k in faulty], axis=0)
         claims.append(Claim(
-            "e5-ntsc-vs-smc-ftc",
-            "NTSC-FTC tracks better than SMC-FTC under the same FDD (Sec. III-C)",
-            "RMSE in the faulty windows NTSC-FTC / SMC-FTC: " + "; ".join(
-                f"{k}: {_ratio_text(a, b)}" for k, a, b in zip(faulty, r_n, r_s))
-            + f"; chattering index over them NTSC-FTC {ch('ntsc_ftc').round(0).tolist()} vs SMC-FTC {ch('smc_ftc').round(0).tolist()} "
-            f"N m (per joint, mean of {n} seeds). Criterion: NTSC-FTC's RMSE <= SMC-FTC's and < {TRACK_RMSE} rad in every "
-            "faulty window for both joints.",
-            bool(np.all(r_n <= r_s) and np.all(r_n < TRACK_RMSE)),
+            "e5-ntsc-vs-smc-ftc", "NTSC-FTC tracks better than SMC-FTC under the same FDD (Sec. III-C)",
+            {"ntsc": Measurement(per_window("ntsc_ftc"), "NTSC-FTC RMSE per faulty window (window, joint)", "rad"),
+             "smc": Measurement(per_window("smc_ftc"), "SMC-FTC RMSE per faulty window (window, joint)", "rad"),
+             "ntsc_chattering": Measurement(ch("ntsc_ftc"), "NTSC-FTC chattering index over the faulty windows", "N m"),
+             "smc_chattering": Measurement(ch("smc_ftc"), "SMC-FTC chattering index over the faulty windows", "N m")},
+            AllOf((Compare("ntsc", "<=", "smc"), Compare("ntsc", "<", TRACK_RMSE))),
+            "RMSE in the faulty windows (window x joint) NTSC-FTC {ntsc} vs SMC-FTC {smc} rad; chattering index over them "
+            "NTSC-FTC {ntsc_chattering:.0f} vs SMC-FTC {smc_chattering:.0f} N m",
+            notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds.",
         ))
     if "ntsc_ftc" in fdd:
         m = fdd["ntsc_ftc"]
-        det = m["detected"].mean(0)
-        iso = m["isolated"].mean(0)
-        delay = np.nanmean(m["delay"], axis=0) if np.isfinite(m["delay"]).any() else np.full(det.shape, np.nan)
+        delay = np.nanmean(m["delay"], axis=0) if np.isfinite(m["delay"]).any() else np.full(m["detected"].shape[1], np.nan)
         claims.append(Claim(
-            "e5-fdd-in-loop",
-            "In the closed loop the A-AEKF detects and isolates each actuator fault (Sec. II-D, Fig. 1)",
-            "ntsc_ftc: per fault event " + "; ".join(
-                f"{lbl}: detected {d:.0%}, isolated {i:.0%}, mean delay {dl:.3g} s"
-                for lbl, d, i, dl in zip(m["labels"], det, iso, delay))
-            + f"; false-alarm time per actuator {m['false_alarm'].mean(0).round(3).tolist()} s (mean of {n} seeds). "
-            "Criterion: every event detected and isolated in every run.",
-            bool(np.all(m["detected"]) and np.all(m["isolated"])),
+            "e5-fdd-in-loop", "In the closed loop the A-AEKF detects and isolates each actuator fault (Sec. II-D, Fig. 1)",
+            {"detected": Measurement(m["detected"], "detected (run, event)"), "isolated": Measurement(m["isolated"], "isolated (run, event)"),
+             "detected_share": Measurement(m["detected"].mean(0), "share of runs detecting each event"),
+             "isolated_share": Measurement(m["isolated"].mean(0), "share of runs isolating each event"),
+             "delay": Measurement(delay, "mean detection delay per event", "s"),
+             "false_alarm": Measurement(m["false_alarm"].mean(0), "false-alarm time per actuator", "s")},
+            AllOf((Compare("detected", "==", 1), Compare("isolated", "==", 1))),
+            "ntsc_ftc, per fault event (" + "; ".join(m["labels"]) + "): detected {detected_share:.0%}, isolated "
+            "{isolated_share:.0%}, mean delay {delay} s; false-alarm time per actuator {false_alarm} s" + f" (mean of {n} seeds)",
         ))
     return claims
 
@@ -341,19 +321,20 @@ def run(ctx: RunContext) -> ExperimentResult:
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], prof["faults"], seeds)
     names = prof["variants"]
-    gains, gains_note = ntsc_gains(ctx)
+    gains, gains_note, gains_source = ntsc_gains(ctx)
     sims = map_tasks(simulate_variant, [(n, sc, gains) for n in names], ctx.jobs)
     res = dict(zip(names, sims))
     wins = windows(sc, prof["transient"])
 
     wm, rows = {}, []
+    gone = {n: diverged_at(r.t, r.x, r.u_applied, r.x_hat) for n, r in res.items()}
     for n, r in res.items():
         wm[n] = window_metrics(r, wins)
         for w in wins:
             k = window_name(w)
             for j in range(2):
                 for mname, label in WINDOW_LABELS.items():
-                    rows.append({"variant": n, "window": k, "joint": j + 1, "metric": label, **summarise(wm[n][k][mname][:, j])})
+                    rows.append({"variant": n, "window": k, "joint": j + 1, "metric": label, **summarise(wm[n][k][mname][:, j], gone[n])})
     table = Table(
         "e5_active_ftc",
         "E5: closed-loop active FTC — tracking before and after each fault",
@@ -366,8 +347,8 @@ def run(ctx: RunContext) -> ExperimentResult:
             "reconfiguration: ρ̃_i = clip(ρ̂_i, 0, 0.95) while flag i is up, else 0 (Fig. 1, D16). Variants: "
             + "; ".join(f"{n} = {VARIANTS[n].label}" for n in names)
             + f". {gains_note}. SMC-FTC: λ = k = 5. Metrics on the applied torque, per window; seed0 = first seed; "
-            "mean ± std over the n runs with a finite value. Runs that diverged (non-finite state): "
-            + ", ".join(f"{n} {diverged(r)}/{len(seeds)}" for n, r in res.items()) + "."
+            "mean ± std over the runs with a finite value that did not diverge. Diverged runs (non-finite state, estimate or "
+            "torque): " + ("; ".join(divergence_text(n, d) for n, d in gone.items() if divergence_text(n, d)) or "none") + "."
         ),
     )
 
@@ -384,7 +365,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             for key, label in (("detected", "detected [fraction]"), ("isolated", "isolated [fraction]"),
                                ("delay", "detection delay [s]"), ("false_alarm_before", "false-alarm time before onset [s]"),
                                ("size_error", "mean ρ̂ − ρ after 1 s [-]")):
-                fdd_rows.append({"variant": n, "event": ev.label, "metric": label, **summarise(m[key][:, e].astype(float))})
+                fdd_rows.append({"variant": n, "event": ev.label, "metric": label, **summarise(m[key][:, e].astype(float), gone[n])})
     tables = [table]
     if fdd_rows:
         tables.append(Table(
@@ -414,4 +395,4 @@ def run(ctx: RunContext) -> ExperimentResult:
         order = np.argsort(times, kind="stable")
         rec.text_events("events", [times[i] for i in order], [texts[i] for i in order], level="WARN")
         rec.blueprint(blueprint(names))
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source})

@@ -26,7 +26,8 @@ from ..optim import FUNCTIONS, METHODS, minimize, table2
 from ..optim.baselines import BASELINE_DEFAULTS, library_of
 from ..parallel import map_items
 from ..recording import Recording
-from ..reports import Claim, Table
+from ..claims import Claim, Compare, Measurement
+from ..reports import Table
 from .registry import ExperimentResult, RunContext, experiment
 
 REFERENCE = "it2fsbo"
@@ -129,27 +130,30 @@ def rank_table(table3: pd.DataFrame, methods) -> pd.DataFrame:
 
 def claims(table3: pd.DataFrame, ranks: pd.DataFrame, n_functions: int) -> list[Claim]:
     r = ranks.set_index("algorithm")
-    wins, losses = int(r.loc["sbo", "it2fsbo_significantly_better"]), int(r.loc["sbo", "it2fsbo_significantly_worse"])
     lower_mean = int(np.sum(
         table3[table3.algorithm == REFERENCE]["mean"].to_numpy() < table3[table3.algorithm == "sbo"]["mean"].to_numpy()
     ))
     c1 = Claim(
         "e6-it2fsbo-beats-sbo",
         "Table 3: IT2FSBO outperforms the basic SBO, with a lower cost on (almost) all benchmark functions",
-        f"IT2FSBO has the lower mean on {lower_mean}/{n_functions} functions; rank-sum p < {ALPHA_TEST}: "
-        f"IT2FSBO better on {wins}, SBO better on {losses}, no significant difference on "
-        f"{n_functions - wins - losses} (criterion: IT2FSBO significantly better on more than half)",
-        wins > n_functions / 2,
+        {"lower_mean": Measurement(lower_mean, "functions where IT2FSBO has the lower mean"),
+         "wins": Measurement(int(r.loc["sbo", "it2fsbo_significantly_better"]), "functions where IT2FSBO is significantly better"),
+         "losses": Measurement(int(r.loc["sbo", "it2fsbo_significantly_worse"]), "functions where SBO is significantly better"),
+         "functions": Measurement(n_functions, "functions")},
+        Compare("wins", ">", n_functions / 2),
+        f"IT2FSBO has the lower mean on {{lower_mean:d}}/{{functions:d}} functions; rank-sum p < {ALPHA_TEST}: IT2FSBO better on "
+        "{wins:d}, SBO better on {losses:d}, no significant difference on the others",
+        notes="IT2FSBO must be significantly better on more than half of the functions.",
     )
     base = r.loc[["ga", "pso", "de"], "mean_rank"]
-    own = float(r.loc[REFERENCE, "mean_rank"])
-    ranks_txt = ", ".join(f"{m} {v:.2f}" for m, v in r["mean_rank"].items())
     c2 = Claim(
         "e6-it2fsbo-competitive",
         "Table 3: IT2FSBO is a reliable optimiser, competitive with GA, PSO and DE",
-        f"mean Friedman rank over {n_functions} functions (1 = best): {ranks_txt} (criterion: IT2FSBO's rank "
-        f"no worse than the median baseline rank, {float(np.median(base)):.2f})",
-        own <= float(np.median(base)),
+        {**{f"rank_{m}": Measurement(float(v), f"{m} mean Friedman rank") for m, v in r["mean_rank"].items()},
+         "median_baseline": Measurement(float(np.median(base)), "the median of GA's, PSO's and DE's mean ranks")},
+        Compare(f"rank_{REFERENCE}", "<=", "median_baseline"),
+        f"mean Friedman rank over {n_functions} functions (1 = best): "
+        + ", ".join(f"{m} {{rank_{m}:.2f}}" for m in r.index) + "; median baseline rank {median_baseline:.2f}",
     )
     return [c1, c2]
 

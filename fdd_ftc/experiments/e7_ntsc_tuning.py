@@ -5,8 +5,9 @@ the whole population (`fdd_ftc.tuning.NTSCTuningProblem`). Reported: the tuned g
 mean ± std per optimiser, a one-sided paired comparison over the seeds (the same seed gives both
 optimisers the same random stream), and the median convergence curves (``iteration`` timeline).
 
-The best IT2FSBO gains over all seeds are written to ``<out>/tuned_gains.json``, which E4 and E5 read
-(`reproduce all` runs E7 first for that reason).
+The best IT2FSBO gains over all seeds are handed to E4 and E5 of the same invocation (`reproduce all` runs
+E7 first for that reason) and written, with their provenance, to ``<out>/tuned_gains.json``, which a later
+run uses only when asked to (``--gains FILE``).
 
 Claim judged (Sec. II-C, Fig. 3): tuning with IT2FSBO gives a lower controller cost than basic SBO.
 Criterion, fixed before the runs: IT2FSBO's final cost is lower than SBO's in more seeds than not and
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import json
 import sys
-from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -26,24 +26,15 @@ import rerun.blueprint as rrb
 from scipy import stats
 
 from ..atomic import write_text_atomic
-from ..optim import minimize
-from ..parallel import map_tasks
+from ..claims import AllOf, Claim, Compare, Measurement
 from ..recording import Recording
-from ..reports import Claim, Table, seed0_mean_std
-from ..tuning import P_Q_PAIRS, NTSCTuningProblem, tuning_scenario
+from ..reports import Table, summarise
+from ..tuning import P_Q_PAIRS
+from .common import ALPHA, TUNING_METHODS as METHODS, TUNING_PROFILES as PROFILES, best_gains_payload, tuning_runs
 from .registry import ExperimentResult, RunContext, experiment
 
-METHODS = ("sbo", "it2fsbo")
-# SPEC D21 fixes the problem, not the budget. Paper profile: 20 paired runs per optimiser (a one-sided signed-
-# rank test on 20 pairs can reach p ~ 1e-6; on 6 pairs no better than 1/64), 400 evaluations of a 5 s run each
-# (population 20 simulated as one batch); ~65 s with 2 jobs on the reference machine.
-PROFILES = {
-    "quick": dict(horizon=1.0, pop_size=6, budget=30, runs=2),
-    "paper": dict(horizon=5.0, pop_size=20, budget=400, runs=20),
-}
 
-
-def _paired_verdict(ours: np.ndarray, theirs: np.ndarray) -> tuple[bool, str]:
+def paired_test(ours: np.ndarray, theirs: np.ndarray) -> dict:
     """One-sided paired comparison ``ours < theirs`` over seeds (see the module docstring)."""
     wins = int(np.sum(ours < theirs))
     n = ours.size
@@ -53,24 +44,36 @@ def _paired_verdict(ours: np.ndarray, theirs: np.ndarray) -> tuple[bool, str]:
     else:
         p = float(stats.binomtest(wins, n, 0.5, alternative="greater").pvalue)
         test = "exact sign test"
-    return wins > n / 2 and p < 0.05, f"lower in {wins}/{n} seeds, {test} one-sided p = {p:.3g}"
+    return {"wins": wins, "n": n, "p": p, "test": test}
 
 
-def _tune(method: str, seed: int, *, problem, prof):
-    """One tuning run: ``method`` on the D21 problem with the profile's budget, seeded."""
-    return minimize(problem, problem.bounds, method=method, budget=prof["budget"], pop_size=prof["pop_size"], seed=seed)
+def e7_claims(cost: dict, default_cost: float, budget: int) -> list[Claim]:
+    t = paired_test(cost["it2fsbo"], cost["sbo"])
+    return [Claim(
+        "e7-it2fsbo-beats-sbo", "Tuning the NTSC with IT2FSBO gives a lower controller cost than with basic SBO (Fig. 3)",
+        {"it2fsbo_mean": Measurement(cost["it2fsbo"].mean(), "IT2FSBO mean final cost"),
+         "sbo_mean": Measurement(cost["sbo"].mean(), "SBO mean final cost"),
+         "wins": Measurement(t["wins"], "seeds where IT2FSBO ends lower"), "n": Measurement(t["n"], "seeds"),
+         "half": Measurement(t["n"] / 2, "half the seeds"), "p": Measurement(t["p"], f"one-sided p ({t['test']})")},
+        AllOf((Compare("wins", ">", "half"), Compare("p", "<", ALPHA))),
+        f"final cost IT2FSBO mean {{it2fsbo_mean:.4g}} vs SBO {{sbo_mean:.4g}} ({{n:d}} seeds, budget {budget}); lower in "
+        f"{{wins:d}}/{{n:d}} seeds, {t['test']} one-sided p = {{p}}",
+    ), Claim(
+        "e7-tuning-improves", "Tuning improves on the untuned gains (Sec. II-D step 3)",
+        {"it2fsbo_best": Measurement(cost["it2fsbo"].min(), "best IT2FSBO cost"), "sbo_best": Measurement(cost["sbo"].min(), "best SBO cost"),
+         "default": Measurement(default_cost, "cost of SPEC's default gains")},
+        AllOf((Compare("it2fsbo_best", "<", "default"), Compare("sbo_best", "<", "default"))),
+        "best IT2FSBO cost {it2fsbo_best:.4g}, best SBO {sbo_best:.4g}, SPEC defaults {default:.4g}",
+    )]
 
 
 @experiment("e7", title="NTSC tuning: IT2FSBO vs SBO on the same budget", reproduces="Fig. 3 (Sec. II-D)",
             feeds=("e4", "e5"))
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
-    seeds = ctx.seed_list(prof["runs"])
-    problem = NTSCTuningProblem(scenario=tuning_scenario(prof["horizon"]))
-    tasks = [(method, seed) for method in METHODS for seed in seeds]
-    print(f"e7: {len(tasks)} tuning runs of {prof['budget']} evaluations on {ctx.jobs} process(es)", file=sys.stderr)
-    done = map_tasks(partial(_tune, problem=problem, prof=prof), tasks, ctx.jobs)
-    results = {m: [res for (mm, _), res in zip(tasks, done) if mm == m] for m in METHODS}
+    print(f"e7: {2 * len(ctx.seed_list(prof['runs']))} tuning runs of {prof['budget']} evaluations on {ctx.jobs} process(es)",
+          file=sys.stderr)
+    seeds, problem, results = tuning_runs(ctx)
 
     # reference: the untuned SPEC §3 defaults (β = 5, μ = 0.05, p/q = 5/3 -> κ index of (5, 3))
     default_z = np.array([5.0, 5.0, 0.05, 0.05, *([P_Q_PAIRS.index((5, 3)) + 0.5] * 2)])
@@ -83,40 +86,27 @@ def run(ctx: RunContext) -> ExperimentResult:
             rows.append({
                 "optimiser": method, "seed": seed, "cost": res.fun, "evaluations": res.nfev,
                 "beta1": g.beta[0, 0], "beta2": g.beta[0, 1], "mu1": g.mu[0, 0], "mu2": g.mu[0, 1],
-                "p/q joint 1": f"{int(g.p[0, 0])}/{int(g.q[0, 0])}", "p/q joint 2": f"{int(g.p[0, 1])}/{int(g.q[0, 1])}",
+                "p1": int(g.p[0, 0]), "q1": int(g.q[0, 0]), "p2": int(g.p[0, 1]), "q2": int(g.q[0, 1]),
             })
     runs_table = Table(
         "e7_tuned_gains", "E7: NTSC gains tuned by SBO and IT2FSBO (D21), one row per optimiser seed",
         pd.DataFrame(rows),
         notes=(f"Cost = ITAE + 1e-4 ∫u² dt on a {prof['horizon']} s fault-free, noise-free run (D21); "
-               f"population {prof['pop_size']}, budget {prof['budget']} evaluations per run (enforced by a counter). "
+               f"population {prof['pop_size']}, budget {prof['budget']} evaluations per run (enforced by a counter); "
+               "p_j/q_j = the exponent pair of joint j. "
                f"SPEC §3 default gains (β = 5, μ = 0.05, p/q = 5/3) cost {default_cost:.4g}."),
     )
     cost = {m: np.array([r.fun for r in results[m]]) for m in METHODS}
     summary = pd.DataFrame([
-        {"optimiser": m, **seed0_mean_std(cost[m]), "best": cost[m].min(), "median": np.median(cost[m])}
+        {"optimiser": m, **summarise(cost[m]), "best": cost[m].min(), "median": np.median(cost[m])}
         for m in METHODS
-    ] + [{"optimiser": "SPEC defaults (untuned)", "seed0": default_cost, "mean": default_cost, "std": np.nan,
-          "best": default_cost, "median": default_cost}])
+    ] + [{"optimiser": "SPEC defaults (untuned)", **summarise([default_cost]), "best": default_cost, "median": default_cost}])
     summary_table = Table("e7_tuning_cost", "E7: final tuning cost per optimiser (same budget)", summary)
+    claims = e7_claims(cost, default_cost, prof["budget"])
 
-    ok, evidence = _paired_verdict(cost["it2fsbo"], cost["sbo"])
-    claims = [Claim(
-        "e7-it2fsbo-beats-sbo", "Tuning the NTSC with IT2FSBO gives a lower controller cost than with basic SBO (Fig. 3)",
-        f"final cost IT2FSBO mean {cost['it2fsbo'].mean():.4g} vs SBO {cost['sbo'].mean():.4g} "
-        f"({len(seeds)} seeds, budget {prof['budget']}); {evidence}", ok,
-    ), Claim(
-        "e7-tuning-improves", "Tuning improves on the untuned gains (Sec. II-D step 3)",
-        f"best IT2FSBO cost {cost['it2fsbo'].min():.4g}, best SBO {cost['sbo'].min():.4g}, SPEC defaults {default_cost:.4g}",
-        bool(cost["it2fsbo"].min() < default_cost and cost["sbo"].min() < default_cost),
-    )]
-
-    # tuned gains for E4/E5: the best IT2FSBO run over all seeds
-    best = results["it2fsbo"][int(np.argmin(cost["it2fsbo"]))]
-    g = problem.decode(best.x)
-    tuned = {"ntsc": {"beta": g.beta[0].tolist(), "mu": g.mu[0].tolist(), "p": g.p[0].astype(int).tolist(),
-                      "q": g.q[0].astype(int).tolist()},
-             "cost": best.fun, "source": f"e7 {ctx.profile} profile, IT2FSBO, seeds {seeds}"}
+    # tuned gains for E4/E5: the best IT2FSBO run over all seeds, handed on in memory and written with its provenance
+    tuned = best_gains_payload(ctx, seeds, problem, results)
+    ctx.produced["tuned_gains"] = tuned
 
     path = ctx.rrd_path("e7")
     with Recording(path, "e7", seed=seeds[0]) as rec:

@@ -16,7 +16,8 @@ from typing import Callable
 
 from ..errors import ConfigError, UnknownExperimentError
 from ..progress import progress_bar
-from ..reports import Claim, Table
+from ..claims import Claim
+from ..reports import Table
 
 PROFILES = ("quick", "paper")
 
@@ -31,6 +32,9 @@ class RunContext:
     out_dir: Path = Path("reports")
     jobs: int = 1
     progress: bool = False
+    gains: Path | None = None  # --gains FILE: the NTSC gains E4/E5 use (else E7's, tuned in this invocation)
+    produced: dict = field(default_factory=dict, compare=False, repr=False)  # what earlier experiments of this
+    # invocation hand on (E7's tuned gains); never read back from files an earlier run left in out_dir
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -42,6 +46,8 @@ class RunContext:
         if not isinstance(self.jobs, int) or self.jobs < 1:
             raise ConfigError("jobs", self.jobs, "must be an integer >= 1")
         object.__setattr__(self, "out_dir", Path(self.out_dir))
+        if self.gains is not None:
+            object.__setattr__(self, "gains", Path(self.gains))
 
     @property
     def quick(self) -> bool:
@@ -65,6 +71,7 @@ class ExperimentResult:
     claims: list[Claim] = field(default_factory=list)
     recordings: list[Path] = field(default_factory=list)
     seeds: list[int] = field(default_factory=list)  # the Monte Carlo seeds used, for the provenance header
+    inputs: dict[str, str] = field(default_factory=dict)  # inputs besides code and seeds (e.g. where gains came from)
 
 
 @dataclass(frozen=True)

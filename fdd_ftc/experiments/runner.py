@@ -9,20 +9,21 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..reports import Provenance, write_claims, write_table
-from .registry import ExperimentResult, RunContext, get_experiment
+from ..reports import Provenance, check_output_folder, write_claims, write_table
+from .registry import ExperimentResult, RunContext, all_experiments, get_experiment
 
 
 def run_experiment(eid: str, ctx: RunContext) -> tuple[ExperimentResult, list[Path], float]:
     """Run experiment ``eid``; return its result, the files written and the wall time in seconds."""
     exp = get_experiment(eid)
+    check_output_folder(ctx.out_dir)  # files read back later (claims, timings) fail now, not after the computing
     start = time.perf_counter()
     result = exp.run(ctx)
     elapsed = time.perf_counter() - start
-    prov = Provenance.collect(eid, ctx.profile, result.seeds)
+    prov = Provenance.collect(eid, ctx.profile, result.seeds, result.inputs)
     written: list[Path] = []
     for table in result.tables:
         written += write_table(table, ctx.out_dir, prov)
     if result.claims:
-        written += write_claims(eid, result.claims, ctx.out_dir, prov)
+        written += write_claims(eid, result.claims, ctx.out_dir, prov, known={e.id for e in all_experiments()})
     return result, written + list(result.recordings), elapsed

@@ -1,0 +1,163 @@
+"""Claims as data: the three-valued evaluator, the JSON form, and files read back from an output folder."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fdd_ftc.claims import (
+    NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, AllOf, AnyOf, Claim, Compare, Measurement, Not, claim_from_json, claim_to_json,
+    describe, judge, render,
+)
+from fdd_ftc.errors import ConfigError
+from fdd_ftc.reports import Provenance, check_claims_folder, claims_markdown, write_claims
+
+
+def ms(**values):
+    return {k: Measurement(v, k) for k, v in values.items()}
+
+
+@pytest.mark.parametrize("value, op, threshold, verdict", [
+    (0.4, "<", 0.5, REPRODUCED), (0.5, "<", 0.5, NOT_REPRODUCED), (0.5, "<=", 0.5, REPRODUCED),
+    (0.6, "<=", 0.5, NOT_REPRODUCED), (0.6, ">", 0.5, REPRODUCED), (0.5, ">", 0.5, NOT_REPRODUCED),
+    (0.5, ">=", 0.5, REPRODUCED), (1.0, "==", 1.0, REPRODUCED), (0.0, "==", 1.0, NOT_REPRODUCED),
+    (math.nan, "<", 0.5, NOT_JUDGED), (math.inf, ">", 1e300, REPRODUCED), (-math.inf, "<", -1e300, REPRODUCED),
+])
+def test_a_comparison_decides_on_either_side_of_its_threshold(value, op, threshold, verdict):
+    assert judge(Compare("x", op, threshold), ms(x=value)) == verdict
+
+
+def test_arrays_reduce_with_all_or_any_and_an_unknown_entry_never_passes():
+    assert judge(Compare("x", "<", 1.0), ms(x=[0.1, 0.2])) == REPRODUCED
+    assert judge(Compare("x", "<", 1.0), ms(x=[0.1, 2.0])) == NOT_REPRODUCED
+    assert judge(Compare("x", "<", 1.0), ms(x=[0.1, np.nan])) == NOT_JUDGED  # a diverged run: not a pass
+    assert judge(Compare("x", "<", 1.0), ms(x=[2.0, np.nan])) == NOT_REPRODUCED  # a known failure decides
+    assert judge(Compare("x", "<", 1.0, over="any"), ms(x=[2.0, 0.1])) == REPRODUCED
+    assert judge(Compare("x", "<", 1.0, over="any"), ms(x=[2.0, np.nan])) == NOT_JUDGED
+    assert judge(Compare("x", "<", 1.0, over="any"), ms(x=[0.1, np.nan])) == REPRODUCED
+    assert judge(Compare("x", "<=", "y"), ms(x=[1.0, 2.0], y=[1.0, 3.0])) == REPRODUCED  # elementwise against a measurement
+    assert judge(Compare("x", "<=", "y"), ms(x=[1.0, 4.0], y=[1.0, 3.0])) == NOT_REPRODUCED
+
+
+def test_three_valued_logic_of_all_any_not():
+    t, f, u = Compare("a", "<", 1), Compare("b", "<", 1), Compare("c", "<", 1)
+    m = ms(a=0.0, b=2.0, c=np.nan)
+    table = {
+        AllOf((t, t)): REPRODUCED, AllOf((t, f)): NOT_REPRODUCED, AllOf((t, u)): NOT_JUDGED, AllOf((f, u)): NOT_REPRODUCED,
+        AnyOf((f, f)): NOT_REPRODUCED, AnyOf((f, t)): REPRODUCED, AnyOf((f, u)): NOT_JUDGED, AnyOf((t, u)): REPRODUCED,
+        Not(t): NOT_REPRODUCED, Not(f): REPRODUCED, Not(u): NOT_JUDGED,
+    }
+    for criterion, verdict in table.items():
+        assert judge(criterion, m) == verdict, criterion
+
+
+def test_a_missing_measurement_is_not_judged_and_a_criterion_must_name_real_measurements():
+    assert judge(Compare("missing", "<", 1.0), ms(x=0.0)) == NOT_JUDGED
+    with pytest.raises(ConfigError, match="names no measurement"):
+        Claim("c", "s", ms(x=1.0), Compare("y", "<", 1.0))
+    with pytest.raises(ConfigError, match="names no measurement"):
+        Claim("c", "s", ms(x=1.0), Compare("x", "<", 1.0), "value {y}")
+    with pytest.raises(ConfigError, match="criterion.op"):
+        Compare("x", "=<", 1.0)
+
+
+def test_evidence_is_rendered_from_the_numbers_and_states_the_criterion():
+    c = Claim("c", "s", {"rmse": Measurement([0.0123, 4.56e-5], "NTSC RMSE", "rad"), "n": Measurement(20, "seeds")},
+              Compare("rmse", "<", 0.05), "RMSE {rmse} rad over {n:d} seeds")
+    assert c.evidence == "RMSE [0.0123, 4.56e-05] rad over 20 seeds. Criterion: every NTSC RMSE < 0.05."
+    assert c.verdict == REPRODUCED and c.reproduced
+    bad = c.with_measurements(rmse=[np.nan, 0.01])
+    assert bad.verdict == NOT_JUDGED and "Not judged: rmse is not finite in 1 of 2 entries." in bad.evidence
+    assert render("{n:d} / {rmse:.2e}", c.measurements) == "20 / [1.23e-02, 4.56e-05]"
+    assert describe(AllOf((Compare("n", ">", 5), Not(Compare("rmse", ">", 1)))), c.measurements) == \
+        "(seeds > 5 and not every NTSC RMSE > 1)"
+
+
+def test_json_round_trip_keeps_numbers_and_verdicts_and_uses_no_nonstandard_json():
+    c = Claim("c", "s", {"x": Measurement([1.5, np.nan, np.inf], "x", "s"), "y": Measurement(-np.inf)},
+              AnyOf((Compare("x", ">", 1.0, over="any"), Not(Compare("y", "<", 0.0)))), "x = {x}")
+    d = claim_to_json(c)
+    text = json.dumps(d, allow_nan=False)  # NaN -> null, inf -> "inf": strict JSON
+    back = claim_from_json(json.loads(text))
+    assert back.verdict == c.verdict == REPRODUCED
+    np.testing.assert_array_equal(back.measurements["x"].array, [1.5, np.nan, np.inf])
+    assert back.criterion == c.criterion and back.evidence == c.evidence
+
+
+def test_a_planted_or_malformed_claim_record_is_refused():
+    c = Claim("c", "s", ms(x=2.0), Compare("x", "<", 1.0))
+    d = claim_to_json(c)
+    assert d["verdict"] == NOT_REPRODUCED
+    with pytest.raises(ConfigError, match="does not follow from its own measurements"):
+        claim_from_json({**d, "verdict": REPRODUCED})
+    for broken in ({**d, "criterion": {"bogus": 1}}, {k: v for k, v in d.items() if k != "measurements"},
+                   {**d, "measurements": {"x": {"value": "two"}}}):
+        with pytest.raises(ConfigError, match="not a valid claim record"):
+            claim_from_json(broken)
+
+
+def _store(out, eid, claims, profile="quick"):
+    prov = Provenance(eid, profile, (0,), "abc")
+    write_claims(eid, claims, out, prov)
+
+
+def test_claims_md_counts_only_this_profile_and_refuses_a_planted_file(tmp_path):
+    good = Claim("e1-x", "s", ms(x=0.0), Compare("x", "<", 1.0))
+    _store(tmp_path, "e1", [good])
+    _store(tmp_path, "e2", [good], profile="paper")
+    md = claims_markdown(tmp_path, "quick")
+    assert "Summary: 1 of 1 claims reproduced, 0 not reproduced, 0 not judged." in md
+    assert "Not included (stored by a run of another profile in this folder): e2 (profile paper)" in md
+    planted = json.loads((tmp_path / "claims/e1.json").read_text())
+    planted["claims"][0]["measurements"]["x"]["value"] = 5.0  # numbers changed, verdict kept: REPRODUCED no longer follows
+    (tmp_path / "claims/e3.json").write_text(json.dumps({**planted, "provenance": {**planted["provenance"], "experiment": "e3"}}))
+    with pytest.raises(ConfigError, match="claims file .*e3.json.*does not follow"):
+        check_claims_folder(tmp_path)
+    (tmp_path / "claims/e3.json").write_text("{ truncated")
+    with pytest.raises(ConfigError, match="cannot be read as JSON"):
+        check_claims_folder(tmp_path)
+
+
+def test_a_malformed_file_in_out_fails_before_anything_is_computed(tmp_path, fdd_ftc_cli):
+    (tmp_path / "claims").mkdir()
+    (tmp_path / "claims" / "e6.json").write_text('{"provenance": {}, "claims": []}')
+    done = fdd_ftc_cli("reproduce", "e0", "--profile", "quick", "--seeds", "1", "--out", tmp_path, "--no-progress")
+    assert done.returncode == 2
+    assert "claims file" in done.stderr and "e6.json" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "tables").exists()  # nothing computed, nothing written
+    (tmp_path / "claims" / "e6.json").unlink()
+    (tmp_path / "timings").mkdir()
+    (tmp_path / "timings" / "quick.json").write_text('{"e0": {"seconds": "fast"}}')
+    done = fdd_ftc_cli("reproduce", "e0", "--profile", "quick", "--seeds", "1", "--out", tmp_path, "--no-progress")
+    assert done.returncode == 2 and "timings file" in done.stderr
+
+
+def _strip(path):
+    return [l for l in path.read_text(encoding="utf-8").splitlines() if "commit" not in l]
+
+
+def test_a_run_never_changes_with_what_an_earlier_run_left_in_out(tmp_path, fdd_ftc_cli):
+    fresh, used = tmp_path / "fresh", tmp_path / "used"
+    # an earlier run of e7 with other seeds leaves different tuned gains in `used`
+    done = fdd_ftc_cli("reproduce", "e7", "--profile", "quick", "--seed", "5", "--out", used, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    for out in (fresh, used):
+        done = fdd_ftc_cli("reproduce", "e4", "--profile", "quick", "--out", out, "--no-progress")
+        assert done.returncode == 0, done.stderr
+    for name in ("tables/e4_smc_vs_ntsc.md", "tables/e4_smc_vs_ntsc.csv"):
+        assert _strip(fresh / name) == _strip(used / name)
+    a, b = (json.loads((o / "claims/e4.json").read_text())["claims"] for o in (fresh, used))
+    assert a == b
+    # asked for explicitly, the earlier file is used and named in the header
+    done = fdd_ftc_cli("reproduce", "e4", "--profile", "quick", "--out", tmp_path / "asked", "--gains", used / "tuned_gains.json",
+                       "--no-progress")
+    assert done.returncode == 0, done.stderr
+    md = (tmp_path / "asked/tables/e4_smc_vs_ntsc.md").read_text()
+    assert f"input NTSC gains: file {used / 'tuned_gains.json'} (tuned by e7, profile quick, seeds 5, 6" in md
+    assert _strip(tmp_path / "asked/tables/e4_smc_vs_ntsc.csv") != _strip(fresh / "tables/e4_smc_vs_ntsc.csv")
+    (tmp_path / "bad.json").write_text('{"ntsc": {"beta": -1, "mu": 0.05}, "provenance": {"experiment": "e7", '
+                                       '"profile": "quick", "seeds": [0], "commit": "x"}}')
+    done = fdd_ftc_cli("reproduce", "e4", "--profile", "quick", "--out", tmp_path / "bad", "--gains", tmp_path / "bad.json",
+                       "--no-progress")
+    assert done.returncode == 2 and "beta" in done.stderr and len(done.stderr.strip().splitlines()) == 1
