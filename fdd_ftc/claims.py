@@ -235,6 +235,17 @@ def describe(criterion: Criterion, measurements: Mapping[str, Measurement]) -> s
     return f"({inner})" if len(criterion.terms) > 1 else inner
 
 
+def expression(criterion: Criterion) -> str:
+    """The criterion as a compact formula over measurement names, e.g. ``all(ntsc_tv <= 1.5) and any(x > 2)``."""
+    if isinstance(criterion, Compare):
+        right = criterion.right if isinstance(criterion.right, str) else format_number(float(criterion.right), ".6g")
+        return f"{criterion.over}({criterion.left} {criterion.op} {right})"
+    if isinstance(criterion, Not):
+        return f"not ({expression(criterion.term)})"
+    joiner = " and " if isinstance(criterion, AllOf) else " or "
+    return joiner.join(expression(t) if isinstance(t, (Compare, Not)) else f"({expression(t)})" for t in criterion.terms)
+
+
 def _size(name, measurements) -> int:
     m = measurements.get(name)
     return 0 if m is None else m.array.size
@@ -361,6 +372,7 @@ def claim_to_json(c: Claim) -> dict:
         "measurements": {k: {"value": _num_to_json(m.value), "label": m.label, "unit": m.unit} for k, m in c.measurements.items()},
         "criterion": criterion_to_json(c.criterion),
         "criterion_text": describe(c.criterion, c.measurements),
+        "criterion_expression": expression(c.criterion),
         "evidence_template": c.evidence_template,
         "notes": c.notes,
         "evidence": c.evidence,

@@ -193,6 +193,8 @@ def rmse_claims(prefix: str, table_name: str, comparisons: dict, windows) -> lis
 
     Per state s the criterion is: with 6 or more seeds, (one-sided Wilcoxon p_s < 0.05 and the A-EKF's mean
     lower) or the A-EKF lower in every seed; with fewer seeds (no Wilcoxon p can reach 0.05), lower in every seed.
+    "Lower in every seed" also asks for the lower mean, which it implies for finite RMSEs: a diverged run (NaN
+    mean) then leaves the claim NOT JUDGED instead of counting as a loss.
     """
     claims = []
     for w in windows:
@@ -205,7 +207,7 @@ def rmse_claims(prefix: str, table_name: str, comparisons: dict, windows) -> lis
             ms[f"a_ekf_{s}"] = Measurement(np.mean(c["b"]), f"A-EKF mean RMSE {lab}")
             ms[f"wins_{s}"] = Measurement(c["wins"], f"seeds with the A-EKF lower, {lab}")
             ms[f"p_{s}"] = Measurement(c["p"], f"Wilcoxon p, {lab}")
-            every = Compare(f"wins_{s}", "==", "n")
+            every = AllOf((Compare(f"wins_{s}", "==", "n"), Compare(f"a_ekf_{s}", "<", f"ekf_{s}")))  # lower in every seed
             terms.append(every if n < 6 else AnyOf((AllOf((Compare(f"p_{s}", "<", ALPHA), Compare(f"a_ekf_{s}", "<", f"ekf_{s}"))), every)))
         ms["n"] = Measurement(n, "seeds")
         template = "; ".join(

@@ -1,0 +1,208 @@
+"""Every claim's criterion, tested both ways (issue: tests that guard the verdicts).
+
+For each claim of every experiment (taken from one quick run of all experiments): its criterion is the one
+written here (a formula over its measurement names, so a reversed comparison or a moved threshold in an
+experiment fails), hand-made measurements on the passing side give REPRODUCED, on the failing side NOT
+REPRODUCED, and a diverged (NaN) measurement NOT JUDGED — never a pass. The evaluator itself is tested in
+``test_claims.py``; the paper-profile variants of a criterion (more seeds, more functions) at the end.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from fdd_ftc.claims import NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, claim_from_json, expression
+
+nan = float("nan")
+
+# -- the criteria, as the paper's claims are read (module docstrings of the experiments) ---------------------
+
+
+def _e1_quick(n=3):
+    return " and ".join(f"(all(wins_{s} == n) and all(a_ekf_{s} < ekf_{s}))" for s in ("theta1", "theta2", "dtheta1", "dtheta2"))
+
+
+def _identifies(k):
+    per_fault = " and ".join(f"all({k}_f{e}_isolated == 1) and all({k}_f{e}_delay <= 1) and all({k}_f{e}_size_error < {k}_f{e}_th)"
+                             for e in (1, 2))
+    return f"{per_fault} and all({k}_false_share < 0.05)"
+
+
+CRITERIA = {
+    "e1-rmse-all": _e1_quick(), "e1-rmse-after1s": _e1_quick(), "e2-rmse-all": _e1_quick(), "e2-rmse-after1s": _e1_quick(),
+    "e2-ekf-before-change": "all(ekf_before < 0.1)",
+    "e2-ekf-diverges-a-ekf-tracks": "any(ekf_during >= 0.1) and all(a_ekf_during < 0.1)",
+    "e3-a-aekf-identifies": _identifies("a_aekf"),
+    "e3-aekf-fails": f"not ({_identifies('aekf')})",
+    "e3-calibrated": f"({_identifies('a_aekf_cal')}) and not ({_identifies('aekf_cal')})",
+    "e4-chattering-law": "all(ntsc_tv <= 1.5) and all(smc_tv >= 5)",
+    "e4-chattering-noisy": "all(ntsc_tv <= 1.5) and all(smc_tv >= 5)",
+    "e4-accuracy": "all(ntsc_nominal <= smc_nominal) and all(ntsc_disturbance <= smc_disturbance)",
+    "e4-robustness": "all(max_abs < 0.01)",
+    "e4-faults-degrade": "all(smc_worst_joint > 0.01) and all(ntsc_worst_joint > 0.01)",
+    "e5-no-ftc-degrades": "all(pre < 0.05) and any(ratio > 2)",
+    "e5-ftc-keeps-tracking": "all(ratio <= 2) and all(faulty < 0.05)",
+    "e5-ideal-ftc-keeps-tracking": "all(ratio <= 2) and all(faulty < 0.05)",
+    "e5-close-to-ideal": "all(ratio <= 1.5) and all(faulty < 0.05)",
+    "e5-ntsc-vs-smc-ftc": "all(ntsc <= smc) and all(ntsc < 0.05)",
+    "e5-fdd-in-loop": "all(detected == 1) and all(isolated == 1)",
+    "e6-it2fsbo-beats-sbo": "all(wins > 2)",  # the quick profile has 4 functions: more than half
+    "e6-it2fsbo-competitive": "all(rank_it2fsbo <= median_baseline)",
+    "e7-it2fsbo-beats-sbo": "all(wins > half) and all(p < 0.05)",
+    "e7-tuning-improves": "all(it2fsbo_best < default) and all(sbo_best < default)",
+}
+
+# -- hand-made measurements: (passing, failing, diverged); each a dict of overrides -----------------------------
+
+
+def _rmse(n=3):
+    good = {"n": n, **{f"wins_{s}": n for s in ("theta1", "theta2", "dtheta1", "dtheta2")},
+            **{f"ekf_{s}": 0.2 for s in ("theta1", "theta2", "dtheta1", "dtheta2")},
+            **{f"a_ekf_{s}": 0.1 for s in ("theta1", "theta2", "dtheta1", "dtheta2")}}
+    return good, {**good, "wins_dtheta2": n - 1}, {**good, "a_ekf_theta2": nan}
+
+
+def _ident(k, good=True):
+    vals = {}
+    for e in (1, 2):
+        vals.update({f"{k}_f{e}_isolated": [1, 1], f"{k}_f{e}_delay": [0.2, 0.99], f"{k}_f{e}_size_error": 0.01, f"{k}_f{e}_th": 0.05})
+    vals[f"{k}_false_share"] = [0.0, 0.049]
+    if not good:
+        vals[f"{k}_f2_delay"] = [0.2, 1.01]  # isolated, one seed too late
+    return vals
+
+
+CASES = {
+    "e1-rmse-all": _rmse(), "e1-rmse-after1s": _rmse(), "e2-rmse-all": _rmse(), "e2-rmse-after1s": _rmse(),
+    "e2-ekf-before-change": ({"ekf_before": [0.01, 0.099]}, {"ekf_before": [0.01, 0.1]}, {"ekf_before": [0.01, nan]}),
+    "e2-ekf-diverges-a-ekf-tracks": (
+        {"ekf_during": [0.01, 0.1], "a_ekf_during": [0.05, 0.09]},
+        {"ekf_during": [0.01, 0.099], "a_ekf_during": [0.05, 0.09]},  # the EKF does not diverge
+        {"ekf_during": [0.01, 0.1], "a_ekf_during": [0.05, nan]}),
+    "e3-a-aekf-identifies": (_ident("a_aekf"), _ident("a_aekf", False), {**_ident("a_aekf"), "a_aekf_false_share": [0.0, nan]}),
+    "e3-aekf-fails": (_ident("aekf", False), _ident("aekf"), {**_ident("aekf"), "aekf_f1_size_error": nan}),
+    "e3-calibrated": ({**_ident("a_aekf_cal"), **_ident("aekf_cal", False)}, {**_ident("a_aekf_cal"), **_ident("aekf_cal")},
+                      {**_ident("a_aekf_cal"), **_ident("aekf_cal"), "aekf_cal_f2_delay": [0.2, nan]}),
+    "e4-chattering-law": ({"ntsc_tv": 1.5, "smc_tv": 5.0}, {"ntsc_tv": 1.51, "smc_tv": 5.0}, {"ntsc_tv": nan, "smc_tv": 5.0}),
+    "e4-chattering-noisy": ({"ntsc_tv": 1.0, "smc_tv": 100.0}, {"ntsc_tv": 1.0, "smc_tv": 4.9}, {"ntsc_tv": 1.0, "smc_tv": nan}),
+    "e4-accuracy": (
+        {"ntsc_nominal": [1e-4, 2e-4], "smc_nominal": [1e-4, 3e-4], "ntsc_disturbance": 1e-4, "smc_disturbance": 2e-4},
+        {"ntsc_nominal": [1e-4, 4e-4], "smc_nominal": [1e-4, 3e-4], "ntsc_disturbance": 1e-4, "smc_disturbance": 2e-4},
+        {"ntsc_nominal": [1e-4, nan], "smc_nominal": [1e-4, 3e-4], "ntsc_disturbance": 1e-4, "smc_disturbance": 2e-4}),
+    "e4-robustness": ({"max_abs": [0.001, 0.0099]}, {"max_abs": [0.001, 0.01]}, {"max_abs": [0.001, nan]}),
+    "e4-faults-degrade": ({"smc_worst_joint": [0.02, 0.011], "ntsc_worst_joint": 0.5},
+                          {"smc_worst_joint": [0.02, 0.01], "ntsc_worst_joint": 0.5},
+                          {"smc_worst_joint": [0.02, nan], "ntsc_worst_joint": 0.5}),
+    "e5-no-ftc-degrades": ({"pre": 0.01, "ratio": [1.0, 2.01]}, {"pre": 0.01, "ratio": [1.0, 2.0]}, {"pre": nan, "ratio": [1.0, 3.0]}),
+    "e5-ftc-keeps-tracking": ({"ratio": [1.0, 2.0], "faulty": 0.01}, {"ratio": [1.0, 2.01], "faulty": 0.01}, {"ratio": [1.0, nan], "faulty": 0.01}),
+    "e5-ideal-ftc-keeps-tracking": ({"ratio": 1.0, "faulty": 0.049}, {"ratio": 1.0, "faulty": 0.05}, {"ratio": 1.0, "faulty": nan}),
+    "e5-close-to-ideal": ({"ratio": [1.5, 1.0], "faulty": 0.01}, {"ratio": [1.51, 1.0], "faulty": 0.01}, {"ratio": [nan, 1.0], "faulty": 0.01}),
+    "e5-ntsc-vs-smc-ftc": ({"ntsc": [0.01, 0.02], "smc": [0.01, 0.03]}, {"ntsc": [0.01, 0.04], "smc": [0.01, 0.03]},
+                           {"ntsc": [0.01, nan], "smc": [0.01, 0.03]}),
+    "e5-fdd-in-loop": ({"detected": [1, 1], "isolated": [1, 1]}, {"detected": [1, 1], "isolated": [1, 0]},
+                       {"detected": [1, nan], "isolated": [1, 1]}),
+    "e6-it2fsbo-beats-sbo": ({"wins": 3}, {"wins": 2}, {"wins": nan}),
+    "e6-it2fsbo-competitive": ({"rank_it2fsbo": 2.5, "median_baseline": 2.5}, {"rank_it2fsbo": 2.6, "median_baseline": 2.5},
+                               {"rank_it2fsbo": nan, "median_baseline": 2.5}),
+    "e7-it2fsbo-beats-sbo": ({"wins": 2, "half": 1.0, "p": 0.049}, {"wins": 2, "half": 1.0, "p": 0.05}, {"wins": 2, "half": 1.0, "p": nan}),
+    "e7-tuning-improves": ({"it2fsbo_best": 0.3, "sbo_best": 0.4, "default": 0.41}, {"it2fsbo_best": 0.3, "sbo_best": 0.41, "default": 0.41},
+                           {"it2fsbo_best": nan, "sbo_best": 0.4, "default": 0.41}),
+}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory, fdd_ftc_cli):
+    out = tmp_path_factory.mktemp("quick_all")
+    done = fdd_ftc_cli("reproduce", "all", "--profile", "quick", "--jobs", "2", "--out", out, "--no-progress")
+    assert done.returncode == 0, done.stderr
+    claims = {}
+    for f in sorted((out / "claims").glob("*.json")):
+        for i, d in enumerate(json.loads(f.read_text())["claims"]):
+            claims[d["id"]] = claim_from_json(d, where=f"{f.name}[{i}]")
+    return out, claims
+
+
+@pytest.fixture(scope="module")
+def quick_claims(quick_run):
+    return quick_run[1]
+
+
+def test_every_claim_has_a_criterion_and_cases_here(quick_claims):
+    assert set(quick_claims) == set(CRITERIA) == set(CASES)
+
+
+@pytest.mark.parametrize("cid", sorted(CRITERIA))
+def test_the_criterion_is_the_claims_reading(quick_claims, cid):
+    assert expression(quick_claims[cid].criterion) == CRITERIA[cid]
+
+
+@pytest.mark.parametrize("cid", sorted(CASES))
+def test_the_verdict_flips_across_the_threshold_and_a_diverged_number_is_not_judged(quick_claims, cid):
+    claim = quick_claims[cid]
+    passing, failing, diverged = CASES[cid]
+    assert claim.with_measurements(**passing).verdict == REPRODUCED
+    assert claim.with_measurements(**failing).verdict == NOT_REPRODUCED
+    assert claim.with_measurements(**diverged).verdict == NOT_JUDGED
+
+
+def _table(out, name):
+    import pandas as pd
+
+    return pd.read_csv(out / "tables" / f"{name}.csv", comment="#")
+
+
+def test_the_measurements_behind_a_verdict_are_the_tables_numbers(quick_run):
+    out, claims = quick_run
+    t4 = _table(out, "e4_smc_vs_ntsc")
+    for case in ("nominal", "disturbance"):
+        for c in ("smc", "ntsc"):
+            rows = t4[(t4.case == case) & (t4.controller == c) & (t4.metric == "RMSE e after 2 s [rad]")].sort_values("joint")
+            np.testing.assert_allclose(claims["e4-accuracy"].measurements[f"{c}_{case}"].array, rows["mean"], rtol=1e-9)
+    t2 = _table(out, "e2_rmse_by_noise_phase")
+    rows = t2[(t2.window == "before the change [1, 5) s") & (t2["filter"] == "ekf")]
+    np.testing.assert_allclose(claims["e2-ekf-before-change"].measurements["ekf_before"].array, rows["RMSE / RMS(state) mean"], rtol=1e-9)
+    t7 = _table(out, "e7_tuning_cost").set_index("optimiser")
+    assert claims["e7-tuning-improves"].measurements["it2fsbo_best"].value == pytest.approx(t7.loc["it2fsbo", "best"], rel=1e-9)
+    assert claims["e7-tuning-improves"].measurements["default"].value == pytest.approx(t7.loc["SPEC defaults (untuned)", "best"], rel=1e-9)
+    ranks = _table(out, "table3_friedman_ranks").set_index("algorithm")
+    for m in ("it2fsbo", "sbo", "ga", "pso", "de"):
+        assert claims["e6-it2fsbo-competitive"].measurements[f"rank_{m}"].value == pytest.approx(ranks.loc[m, "mean_rank"])
+    t5 = _table(out, "table5_rmse_constant_noise")
+    for f, key in (("ekf", "ekf_dtheta1"), ("a_ekf", "a_ekf_dtheta1")):
+        row = t5[(t5.window == "whole horizon") & (t5.state == "θ̇1") & (t5["filter"] == f)]
+        assert claims["e1-rmse-all"].measurements[key].value == pytest.approx(float(row["RMSE mean"].iloc[0]), rel=1e-9)
+
+
+# -- the paper-profile forms of the criteria that depend on the number of seeds or functions -----------------------
+
+
+def test_rmse_claims_with_six_or_more_seeds_accept_a_significant_test_or_every_seed():
+    from fdd_ftc.experiments.common import rmse_claims
+
+    states = ("theta1", "theta2", "dtheta1", "dtheta2")
+    a = np.linspace(1.0, 2.0, 8)
+    comparisons = {("w", s): {"n": 8, "wins": 7, "p": 0.01, "a": a, "b": a - 0.1} for s in states}
+    claim = rmse_claims("e1", "Table 5", comparisons, ["w"])[0]
+    assert expression(claim.criterion) == " and ".join(
+        f"((all(p_{s} < 0.05) and all(a_ekf_{s} < ekf_{s})) or (all(wins_{s} == n) and all(a_ekf_{s} < ekf_{s})))" for s in states)
+    assert claim.verdict == REPRODUCED  # significant, lower mean
+    assert claim.with_measurements(p_theta1=0.05).verdict == NOT_REPRODUCED  # not significant, 7 of 8
+    assert claim.with_measurements(p_theta1=0.05, wins_theta1=8).verdict == REPRODUCED  # lower in every seed
+    assert claim.with_measurements(a_ekf_dtheta1=nan).verdict == NOT_JUDGED
+
+
+def test_e6_needs_more_than_half_of_thirteen_functions():
+    import pandas as pd
+
+    from fdd_ftc.experiments.e6_benchmarks import claims
+
+    funcs = [f"F{i}" for i in range(1, 14)]
+    t3 = pd.DataFrame([{"function": f, "algorithm": m, "mean": 1.0 if m == "it2fsbo" else 2.0} for f in funcs
+                       for m in ("it2fsbo", "sbo", "ga", "pso", "de")])
+    ranks = pd.DataFrame([{"algorithm": m, "mean_rank": r, "it2fsbo_significantly_better": w, "it2fsbo_significantly_worse": 0}
+                          for m, r, w in (("it2fsbo", 1.0, 0), ("sbo", 2.0, 7), ("ga", 3.0, 0), ("pso", 4.0, 0), ("de", 5.0, 0))])
+    beats, competitive = claims(t3, ranks, 13)
+    assert expression(beats.criterion) == "all(wins > 6.5)" and beats.verdict == REPRODUCED
+    assert beats.with_measurements(wins=6).verdict == NOT_REPRODUCED
+    assert competitive.verdict == REPRODUCED and competitive.measurements["median_baseline"].value == 4.0
