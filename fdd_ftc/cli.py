@@ -52,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="fdd-ftc", description="Reproduce the active FTC paper's experiments.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the experiments, one a line, id first")
+    sub.add_parser("readings", help="list the readings of the paper's ambiguities: axes and options")
 
     r = sub.add_parser("reproduce", help="run experiments and write tables, claims and recordings")
     r.add_argument("experiment", help="an experiment id (see `fdd-ftc list`) or 'all'")
@@ -62,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default: reports/ for the paper profile, reports/<profile>/ otherwise, so a "
                         "short run never overwrites the committed paper results)")
     r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (results do not depend on it)")
+    r.add_argument("--reading", default=None, metavar="AXIS=OPTION[,...]",
+                   help="run under another reading of the paper's ambiguities (fdd_ftc.readings; `fdd-ftc readings` lists "
+                        "them); default: the literal reading")
     r.add_argument("--gains", type=Path, default=None,
                    help="NTSC gains for e4/e5 from this file (as e7 writes tuned_gains.json); default: the gains e7 "
                         "tunes in this invocation (run first when not asked for)")
@@ -75,11 +79,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def default_out(profile: str, out: Path | None) -> Path:
-    """``--out`` if given; else ``reports`` for the paper profile and ``reports/<profile>`` for the others."""
+def default_out(profile: str, out: Path | None, reading: str | None = None) -> Path:
+    """``--out`` if given; else ``reports`` for the paper profile and ``reports/<profile>`` for the others; a
+    non-literal reading writes ``reports/readings/<profile>/<reading>`` (never over the literal reports)."""
     if out is not None:
         return out
+    from .readings import Reading
+
+    r = Reading.parse(reading)
+    if not r.literal:
+        return Path("reports") / "readings" / profile / r.label.replace("=", "-").replace(",", "+")
     return Path("reports") if profile == "paper" else Path("reports") / profile
+
+
+def _cmd_readings() -> int:
+    from .readings import AXES
+
+    for ax in AXES:
+        print(f"{ax.name}\t{ax.question} (affects {', '.join(ax.affects)})")
+        for o in ax.options:
+            print(f"  {ax.name}={o.name}{'  [literal]' if o.literal else ''}\t{o.source}")
+    return 0
 
 
 def _cmd_list() -> int:
@@ -97,9 +117,9 @@ def _cmd_reproduce(args) -> int:
 
     ids = [e.id for e in run_order()] if args.experiment == "all" else [get_experiment(args.experiment).id]
     ctx = RunContext(
-        profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out),
+        profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out, args.reading),
         jobs=args.jobs,
-        progress=not args.no_progress, gains=args.gains,
+        progress=not args.no_progress, gains=args.gains, reading=args.reading,
     )
     check_output_folder(ctx.out_dir)  # files a run reads back are validated before anything starts
     if ctx.gains is not None:
@@ -139,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "list":
             return _cmd_list()
+        if args.command == "readings":
+            return _cmd_readings()
         if args.command == "reproduce":
             return _cmd_reproduce(args)
         return _cmd_simulate(args)

@@ -47,16 +47,19 @@ class Provenance:
     commit: str
     versions: dict[str, str] = field(default_factory=dict)
     inputs: dict[str, str] = field(default_factory=dict)  # every input besides code and seeds (e.g. tuned gains)
+    reading: str = "literal"  # the reading of the paper's ambiguities (fdd_ftc.readings.Reading.label)
 
     @classmethod
-    def collect(cls, experiment: str, profile: str, seeds, inputs=None) -> "Provenance":
-        return cls(experiment, profile, tuple(int(s) for s in seeds), git_commit(), package_versions(), dict(inputs or {}))
+    def collect(cls, experiment: str, profile: str, seeds, inputs=None, reading: str = "literal") -> "Provenance":
+        return cls(experiment, profile, tuple(int(s) for s in seeds), git_commit(), package_versions(), dict(inputs or {}),
+                   reading)
 
     def lines(self) -> list[str]:
         versions = ", ".join(f"{k} {v}" for k, v in self.versions.items())
         return [
             f"experiment: {self.experiment}",
             f"profile: {self.profile}",
+            f"reading: {self.reading}",
             f"seeds: {describe_seeds(self.seeds)}",
             f"commit: {self.commit}",
             f"versions: {versions}",

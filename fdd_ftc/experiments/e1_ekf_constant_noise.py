@@ -60,7 +60,8 @@ def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, Q0=ASSUMED, R0=ASSUMED)
+    settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
+    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, **settings)
     t = sim.t
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
     check = filterpy_check(sc, sim, results["ekf"], t)

@@ -103,20 +103,25 @@ def identification(key: str, label: str, m: dict, events) -> tuple[dict, AllOf, 
     return ms, AllOf(tuple(terms)), "; ".join(parts)
 
 
-def e3_claims(all_metrics: dict, calibrations: dict, events) -> list[Claim]:
-    """The three E3 claims from the FDD metrics of both filters at both thresholds."""
-    a_ms, a_crit, a_ev = identification("a_aekf", "A-AEKF", all_metrics[("a_aekf", "paper")], events)
-    e_ms, e_crit, e_ev = identification("aekf", "AEKF", all_metrics[("aekf", "paper")], events)
-    e_rmse = all_metrics[("aekf", "paper")]["rho_rmse"].mean(axis=0)
+def e3_claims(all_metrics: dict, calibrations: dict, events, thresholds: str = "paper") -> list[Claim]:
+    """The three E3 claims from the FDD metrics of both filters at both thresholds.
+
+    The Fig. 6 claims are judged at the reading's thresholds (``thresholds``: ``"paper"``, the literal reading, or
+    ``"calibrated"``, D12); e3-calibrated always at the calibrated ones.
+    """
+    a_ms, a_crit, a_ev = identification("a_aekf", "A-AEKF", all_metrics[("a_aekf", thresholds)], events)
+    e_ms, e_crit, e_ev = identification("aekf", "AEKF", all_metrics[("aekf", thresholds)], events)
+    e_rmse = all_metrics[("aekf", thresholds)]["rho_rmse"].mean(axis=0)
+    which = "paper thresholds Th = (0.05, 0.06)" if thresholds == "paper" else "thresholds calibrated on fault-free runs, D12"
     ca_ms, ca_crit, ca_ev = identification("a_aekf_cal", "A-AEKF", all_metrics[("a_aekf", "calibrated")], events)
     ce_ms, ce_crit, ce_ev = identification("aekf_cal", "AEKF", all_metrics[("aekf", "calibrated")], events)
     th_a, th_e = calibrations["a_aekf"].thresholds, calibrations["aekf"].thresholds
     return [
-        Claim("e3-a-aekf-identifies", "Fig. 6: the A-AEKF detects the time, size and location of both faults "
-              "(paper thresholds Th = (0.05, 0.06))", a_ms, a_crit, a_ev),
+        Claim("e3-a-aekf-identifies", f"Fig. 6: the A-AEKF detects the time, size and location of both faults ({which})",
+              a_ms, a_crit, a_ev),
         Claim("e3-aekf-fails", "Fig. 6: the AEKF (fixed, wrong noise statistics) cannot estimate the fault parameters accurately",
               {**e_ms, "aekf_rho_rmse": Measurement(e_rmse, "AEKF ρ̂ RMSE on steady windows (ρ1, ρ2)")}, Not(e_crit),
-              "AEKF with Th = (0.05, 0.06): " + e_ev + "; ρ̂ RMSE on steady windows {aekf_rho_rmse}",
+              f"AEKF ({which}): " + e_ev + "; ρ̂ RMSE on steady windows {aekf_rho_rmse}",
               notes="The claim holds when the AEKF does not identify the faults by E3's criterion (see e3-calibrated for the "
                     "AEKF with calibrated thresholds)."),
         Claim("e3-calibrated", "Sec. II-A.3: with thresholds calibrated on fault-free runs (D12) the A-AEKF identifies "
@@ -255,7 +260,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
-    settings = dict(Q0=ASSUMED, R0=ASSUMED, params=sc.arm)
+    settings = dict(Q0=ASSUMED, R0=ASSUMED, params=sc.arm, **ctx.reading.overrides("filter"))
     sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, **settings)
     t = sim.t
 
@@ -276,7 +281,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         m["thresholds"] = th
         all_metrics[(f, "calibrated")] = m
 
-    claims = e3_claims(all_metrics, calibrations, events)
+    claims = e3_claims(all_metrics, calibrations, events, ctx.reading.settings("thresholds")["thresholds"])
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)

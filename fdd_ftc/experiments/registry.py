@@ -16,6 +16,7 @@ from typing import Callable
 
 from ..errors import ConfigError, UnknownExperimentError
 from ..progress import progress_bar
+from ..readings import LITERAL, Reading
 from ..claims import Claim
 from ..reports import Table
 
@@ -32,6 +33,7 @@ class RunContext:
     out_dir: Path = Path("reports")
     jobs: int = 1
     progress: bool = False
+    reading: Reading = LITERAL  # --reading axis=option,...: the paper's ambiguities (fdd_ftc.readings)
     gains: Path | None = None  # --gains FILE: the NTSC gains E4/E5 use (else E7's, tuned in this invocation)
     produced: dict = field(default_factory=dict, compare=False, repr=False)  # what earlier experiments of this
     # invocation hand on (E7's tuned gains); never read back from files an earlier run left in out_dir
@@ -48,6 +50,10 @@ class RunContext:
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.gains is not None:
             object.__setattr__(self, "gains", Path(self.gains))
+        if isinstance(self.reading, str):
+            object.__setattr__(self, "reading", Reading.parse(self.reading))
+        if not isinstance(self.reading, Reading):
+            raise ConfigError("reading", self.reading, "must be a fdd_ftc.readings.Reading or its text form axis=option,...")
 
     @property
     def quick(self) -> bool:
