@@ -246,6 +246,38 @@ def expression(criterion: Criterion) -> str:
     return joiner.join(expression(t) if isinstance(t, (Compare, Not)) else f"({expression(t)})" for t in criterion.terms)
 
 
+def deciding(criterion: Criterion, measurements: Mapping[str, Measurement]) -> str:
+    """The comparison that decides the verdict, with its numbers, e.g. ``a_mean 0.0123 < e_mean 0.0456``.
+
+    For ``AllOf`` the first term that is false (else unknown, else the first); for ``AnyOf`` the first term
+    that is true (else unknown, else the first); through ``Not`` the negated term's. A compact cell for the
+    claims × readings matrix (fdd_ftc.experiments.readings_study).
+    """
+    value, _ = evaluate(criterion, measurements)
+    return _deciding(criterion, measurements, value)
+
+
+def _deciding(c: Criterion, measurements, value) -> str:
+    if isinstance(c, Compare):
+        def side(x):
+            if not isinstance(x, str):
+                return format_number(float(x), ".4g")
+            m = measurements.get(x)
+            if m is None:
+                return f"{x} (missing)"
+            arr = m.array.ravel()
+            shown = format_measurement(m) if arr.size <= 4 else f"[{format_number(float(arr.min()))} .. {format_number(float(arr.max()))}]"
+            return f"{x} {shown}"
+        return f"{'' if c.over == 'all' or _size(c.left, measurements) <= 1 else 'any '}{side(c.left)} {c.op} {side(c.right)}"
+    if isinstance(c, Not):
+        return "not " + _deciding(c.term, measurements, None if value is UNKNOWN else not value)
+    for t in c.terms:
+        v, _ = evaluate(t, measurements)
+        if v is value:
+            return _deciding(t, measurements, v)
+    return _deciding(c.terms[0], measurements, evaluate(c.terms[0], measurements)[0])
+
+
 def _size(name, measurements) -> int:
     m = measurements.get(name)
     return 0 if m is None else m.array.size

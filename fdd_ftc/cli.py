@@ -119,7 +119,7 @@ def _cmd_reproduce(args) -> int:
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out, args.reading),
         jobs=args.jobs,
-        progress=not args.no_progress, gains=args.gains, reading=args.reading,
+        progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
     )
     check_output_folder(ctx.out_dir)  # files a run reads back are validated before anything starts
     if ctx.gains is not None:

@@ -85,7 +85,7 @@ def thresholds_from_residuals(
     )
 
 
-def record_fault_free(base_scenario, conditions, seeds, *, progress: bool = False):
+def record_fault_free(base_scenario, conditions, seeds, *, progress: bool = False, cache: dict | None = None):
     """Fault-free closed-loop runs (computed torque on the true state, D23) for every condition and seed.
 
     Returns ``(t, u, y, labels)``: ``u`` (saturated torque) and ``y`` (B, N+1, 2) stacked condition-major,
@@ -101,7 +101,7 @@ def record_fault_free(base_scenario, conditions, seeds, *, progress: bool = Fals
             name=f"{base_scenario.name}-calibration", faults=(), disturbance=c.dm,
             noise=NoiseSchedule((NoiseSegment(0.0, Q=c.Q, R=c.R),)), seeds=tuple(seeds),
         )
-        res = record_runs(sc, progress=progress)
+        res = record_runs(sc, progress=progress, cache=cache)
         t = res.t
         us.append(res.u_applied)
         ys.append(res.y)

@@ -28,23 +28,33 @@ MIN_SEEDS_FOR_TEST = 6  # the smallest n at which a one-sided Wilcoxon signed-ra
 ALPHA = 0.05
 
 
-def record_runs(scenario, *, progress: bool = False):
-    """Closed loop with the computed-torque controller on the true state (D23), no estimator in the loop."""
+def record_runs(scenario, *, progress: bool = False, cache: dict | None = None):
+    """Closed loop with the computed-torque controller on the true state (D23), no estimator in the loop.
+
+    ``cache``: a dict keyed by the (frozen, hashable) scenario; a scenario recorded before is returned from
+    it instead of simulated again (the readings study filters the same runs under many readings).
+    """
     from ..control import ComputedTorque
     from ..loop import simulate
 
-    return simulate(scenario, ComputedTorque(scenario.arm), progress=progress)
+    if cache is not None and scenario in cache:
+        return cache[scenario]
+    sim = simulate(scenario, ComputedTorque(scenario.arm), progress=progress)
+    if cache is not None:
+        cache[scenario] = sim
+    return sim
 
 
-def filter_runs(scenario, filters, *, progress: bool = False, **settings):
-    """Record the scenario's runs (:func:`record_runs`) and run each named filter on them offline.
+def filter_runs(scenario, filters, *, progress: bool = False, cache: dict | None = None, **settings):
+    """Record the scenario's runs (:func:`record_runs`, through ``cache`` if given) and run each named
+    filter on them offline.
 
     Returns ``(sim, {name: FilterRun})``; ``settings`` go to every :func:`~fdd_ftc.estimation.run_filter`
     call (``Q0``, ``R0``, ...), with the scenario's ``Te`` and arm parameters.
     """
     from .run import run_filter
 
-    sim = record_runs(scenario, progress=progress)
+    sim = record_runs(scenario, progress=progress, cache=cache)
     settings = {"params": scenario.arm, **settings}
     results = {f: run_filter(f, sim.u_applied, sim.y, Te=scenario.Te, t=sim.t, **settings) for f in filters}
     return sim, results

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -133,6 +134,12 @@ def ntsc_gains(ctx) -> tuple[NTSCGains, str, str]:
         g = payload["ntsc"]
         gains, prov = NTSCGains(beta=g["beta"], mu=g["mu"], p=g["p"], q=g["q"]), payload["provenance"]
         source = f"tuned by {describe_provenance(prov)} in this invocation"
+    # A reading of the NTSC law (exponent, ε, φ) applies on top of the tuned gains: the same tuned β, μ, p/q
+    # under another defensible law (project decision P-R2 in docs/decisions.md: no re-tuning per reading).
+    changed = ctx.reading.overrides("ntsc")
+    if changed:
+        gains = replace(gains, **changed)
+        source += "; reading " + ", ".join(f"{k} = {v}" for k, v in changed.items())
     return gains, gains_note(gains, source), source
 
 
@@ -148,14 +155,16 @@ TUNING_PROFILES = {
 }
 
 
-def _tune(method: str, seed: int, *, problem, prof):
+def _tune(method: str, seed: int, *, problem, prof, options):
     from ..optim import minimize
 
-    return minimize(problem, problem.bounds, method=method, budget=prof["budget"], pop_size=prof["pop_size"], seed=seed)
+    return minimize(problem, problem.bounds, method=method, budget=prof["budget"], pop_size=prof["pop_size"], seed=seed,
+                    **options)
 
 
-def tuning_runs(ctx) -> tuple[list[int], object, dict]:
-    """Every (optimiser, seed) tuning run of E7's profile: ``(seeds, problem, {method: [OptimizeResult]})``."""
+def tuning_runs(ctx, options: dict | None = None) -> tuple[list[int], object, dict]:
+    """Every (optimiser, seed) tuning run of E7's profile: ``(seeds, problem, {method: [OptimizeResult]})``.
+    ``options``: keywords a non-literal reading passes to ``minimize`` (the SBO mutation, D28)."""
     from ..parallel import map_tasks
     from ..tuning import NTSCTuningProblem, tuning_scenario
 
@@ -163,7 +172,7 @@ def tuning_runs(ctx) -> tuple[list[int], object, dict]:
     seeds = ctx.seed_list(prof["runs"])
     problem = NTSCTuningProblem(scenario=tuning_scenario(prof["horizon"]))
     tasks = [(method, seed) for method in TUNING_METHODS for seed in seeds]
-    done = map_tasks(partial(_tune, problem=problem, prof=prof), tasks, ctx.jobs)
+    done = map_tasks(partial(_tune, problem=problem, prof=prof, options=options or {}), tasks, ctx.jobs)
     return seeds, problem, {m: [res for (mm, _), res in zip(tasks, done) if mm == m] for m in TUNING_METHODS}
 
 
@@ -173,7 +182,7 @@ def best_gains_payload(ctx, seeds, problem, results) -> dict:
 
     cost = np.array([r.fun for r in results["it2fsbo"]])
     best = results["it2fsbo"][int(np.argmin(cost))]
-    prov = {"experiment": "e7", "profile": ctx.profile, "seeds": list(seeds), "commit": git_commit()}
+    prov = {"experiment": "e7", "profile": ctx.profile, "seeds": list(seeds), "commit": git_commit(), "reading": ctx.reading.label}
     return tuned_gains_payload(problem.decode(best.x), best.fun, prov)
 
 
@@ -183,6 +192,29 @@ def tune_gains(ctx) -> dict:
     print(f"[{ctx.profile}] no --gains given: tuning the NTSC as E7 does (IT2FSBO, best of its runs)", file=sys.stderr)
     seeds, problem, results = tuning_runs(ctx)
     return best_gains_payload(ctx, seeds, problem, results)
+
+
+# -- D12 calibration (E3 and, under the 'thresholds=calibrated' reading, E5) -------------------------------------
+
+CALIBRATION_PROFILES = {"quick": dict(cal_seeds=1, cal_horizon=4.0), "paper": dict(cal_seeds=3, cal_horizon=10.0)}
+
+
+def calibrated_thresholds(ctx, sc, filters, **settings) -> dict:
+    """D12: each augmented filter's thresholds from fault-free runs of ``sc`` over the calibration grid, on
+    seeds ``1000 + base seed + i`` (disjoint from any experiment's Monte Carlo seeds). ``{filter: Calibration}``."""
+    from ..estimation.calibration import DEFAULT_MARGIN, calibrate, calibration_grid, record_fault_free
+
+    prof = CALIBRATION_PROFILES[ctx.profile]
+    grid = calibration_grid(quick=ctx.quick)
+    cal_seeds = [1000 + ctx.base_seed + i for i in range(prof["cal_seeds"])]
+    tc, uc, yc, labels = record_fault_free(sc.with_(horizon=prof["cal_horizon"]), grid, cal_seeds, progress=ctx.progress,
+                                           cache=ctx.records)
+    return calibrate(filters, tc, uc, yc, Te=sc.Te, margin=DEFAULT_MARGIN, conditions=labels, **settings)
+
+
+def usable_thresholds(th) -> tuple:
+    """A threshold that could not be calibrated (the fault-free residual diverged) never flags."""
+    return tuple(v if np.isfinite(v) else 1e300 for v in th)
 
 
 # -- E1/E2: RMSE claims, noise table, A-EKF variants -----------------------------------------------------------

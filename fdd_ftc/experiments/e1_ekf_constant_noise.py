@@ -61,10 +61,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, **settings)
+    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
     t = sim.t
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
-    check = filterpy_check(sc, sim, results["ekf"], t)
+    check = "" if ctx.study else filterpy_check(sc, sim, results["ekf"], t)  # a cross-check, not a claim
     gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
     table, comparisons = rmse_table(
         "table5_rmse_constant_noise",
@@ -80,7 +80,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     claims = rmse_claims("e1", "Table 5", comparisons, windows)
 
     tables = [table, noise_table(results["a_ekf"], "e1", TRUE_Q, TRUE_R)]
-    if not ctx.quick:  # sensitivity to the reading of Algorithm 2 / Eq. 15, and the EKF with the true noise
+    if not (ctx.quick or ctx.study):  # sensitivity to the reading of Algorithm 2 / Eq. 15, and the EKF with the true noise
         oracle = {"ekf with the true noise (Q̂ = diag(1e-12, 1e-12, q, q), R̂ = R), reference": (
             "ekf", dict(Q0=[1e-12, 1e-12, TRUE_Q, TRUE_Q], R0=TRUE_R))}
         variants = run_variants(sim, a_ekf_variants(oracle), Te=sc.Te)

@@ -118,7 +118,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, **settings)
+    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
     t = sim.t
     estimates = {f: r.states for f, r in results.items()}
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
@@ -137,7 +137,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     claims = rmse_claims("e2", "Table 6", comparisons, windows) + phase_claims(nrmse)
 
     tables = [table6, phases, noise_table(results["a_ekf"], "e2", np.nan, np.nan)]
-    if not ctx.quick:
+    if not (ctx.quick or ctx.study):
         variants = run_variants(sim, a_ekf_variants(), Te=sc.Te)
         tables.append(state_sensitivity_table("e2_a_ekf_sensitivity", "E2: A-EKF variants on the same runs (sensitivity study)",
                                               sim, variants, notes=SENSITIVITY_NOTES.format(runs=len(next(iter(variants.values())).x_hat))))

@@ -25,7 +25,6 @@ import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
 
-from ..estimation.calibration import DEFAULT_MARGIN, calibrate, calibration_grid, record_fault_free
 from ..estimation.decision import PAPER_THRESHOLDS, threshold_flags
 from ..estimation.evaluation import filter_runs, fmt, log_estimates, run_variants, stride_for
 from ..estimation.fdd_metrics import (
@@ -37,11 +36,12 @@ from ..recording import Recording
 from ..claims import REPRODUCED, AllOf, Claim, Compare, Measurement, Not, judge
 from ..reports import Table
 from ..scenario import Scenario
+from .common import calibrated_thresholds, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {
-    "quick": dict(horizon=12.0, seeds=3, cal_seeds=1, cal_horizon=4.0),
-    "paper": dict(horizon=20.0, seeds=30, cal_seeds=3, cal_horizon=10.0),
+    "quick": dict(horizon=12.0, seeds=3),  # calibration runs: common.CALIBRATION_PROFILES
+    "paper": dict(horizon=20.0, seeds=30),
 }
 TRUE_Q, TRUE_R = E3_TRUE_Q, E3_TRUE_R
 ASSUMED = ASSUMED_COVARIANCE
@@ -260,24 +260,18 @@ def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
-    settings = dict(Q0=ASSUMED, R0=ASSUMED, params=sc.arm, **ctx.reading.overrides("filter"))
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, **settings)
+    settings = {"Q0": ASSUMED, "R0": ASSUMED, "params": sc.arm, **ctx.reading.overrides("filter")}
+    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
     t = sim.t
 
-    # D12 calibration on fault-free runs (seeds disjoint from the Monte Carlo seeds)
-    grid = calibration_grid(quick=ctx.quick)
-    cal_seeds = [1000 + ctx.base_seed + i for i in range(prof["cal_seeds"])]
-    base = sc.with_(horizon=prof["cal_horizon"])
-    tc, uc, yc, labels = record_fault_free(base, grid, cal_seeds, progress=ctx.progress)
-    calibrations = calibrate(FILTERS, tc, uc, yc, Te=sc.Te, margin=DEFAULT_MARGIN, conditions=labels, **settings)
+    calibrations = calibrated_thresholds(ctx, sc, FILTERS, **settings)  # D12, on fault-free runs
 
     events = events_from_scenario(sc)
     all_metrics = {}
     for f, res in results.items():
         all_metrics[(f, "paper")] = evaluate(t, res.rho_hat, sim.rho, PAPER_THRESHOLDS, events)
         th = calibrations[f].thresholds
-        th_use = tuple(v if np.isfinite(v) else 1e300 for v in th)  # not calibratable: never flags
-        m = evaluate(t, res.rho_hat, sim.rho, th_use, events)
+        m = evaluate(t, res.rho_hat, sim.rho, usable_thresholds(th), events)
         m["thresholds"] = th
         all_metrics[(f, "calibrated")] = m
 
@@ -290,6 +284,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
         rec.blueprint(blueprint())
     tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations)]
-    if not ctx.quick:
+    if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)

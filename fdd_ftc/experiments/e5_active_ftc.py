@@ -69,7 +69,8 @@ from ..claims import AllOf, Claim, Compare, Measurement
 from ..reports import Table, summarise
 from ..scenario import Fault, Scenario
 from ..sim_views import fault_events
-from .common import COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, ntsc_gains
+from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, ntsc_gains,
+                     usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
 
 FILTER = "a_aekf"
@@ -120,19 +121,27 @@ def scenario(horizon: float, faults, seeds) -> Scenario:
     return Scenario(name="e5", horizon=horizon, faults=tuple(faults), noise=constant_noise(E3_Q, E3_R), seeds=tuple(seeds))
 
 
-def build_filter(sc: Scenario, name: str = FILTER):
-    return make_filter(name, Te=sc.Te, x0=(*sc.x_hat0, 0.0, 0.0), Q0=FILTER_Q0, R0=FILTER_R0, params=sc.arm)
+def filter_settings(sc: Scenario, reading: dict | None = None) -> dict:
+    """E5's filter settings (SPEC §5 assumed covariances), with what a non-literal reading changes on top."""
+    return {"Te": sc.Te, "x0": (*sc.x_hat0, 0.0, 0.0), "Q0": FILTER_Q0, "R0": FILTER_R0, "params": sc.arm, **(reading or {})}
 
 
-def simulate_variant(name: str, sc: Scenario, gains: NTSCGains) -> SimResult:
-    """One E5 variant over the scenario's seeds (see the module table)."""
+def build_filter(sc: Scenario, name: str = FILTER, **reading):
+    """E5's filter; ``reading``: the filter settings a non-literal reading changes (fdd_ftc.readings)."""
+    return make_filter(name, **filter_settings(sc, reading))
+
+
+def simulate_variant(name: str, sc: Scenario, gains: NTSCGains, filter_reading: dict | None = None,
+                     thresholds: dict | None = None) -> SimResult:
+    """One E5 variant over the scenario's seeds (see the module table). ``filter_reading``: filter settings of
+    a non-literal reading; ``thresholds``: ``{filter: Th}`` (default: the paper's Th for every filter)."""
     v = VARIANTS[name]
     controller = make_controller(v.controller, sc.arm, ntsc=gains, smc=SMCGains())
     kw = {}
     if v.filter is not None:
-        kw["estimator"] = build_filter(sc, v.filter)
+        kw["estimator"] = build_filter(sc, v.filter, **(filter_reading or {}))
     if v.fdd in ("a_aekf", "aekf"):
-        kw["decision"] = ThresholdDecision(PAPER_THRESHOLDS)
+        kw["decision"] = ThresholdDecision((thresholds or {}).get(v.fdd, PAPER_THRESHOLDS))
     if v.fdd == "true":
         controller = TrueFault(controller, sc.rho)
     # a diverging filter overflows to inf/NaN; that is a result (counted in the table notes), not a warning
@@ -315,6 +324,20 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
 # -- experiment ------------------------------------------------------------------------------------------
 
 
+def decision_thresholds(ctx, sc: Scenario, names, filter_reading: dict) -> tuple[dict, str]:
+    """``({filter: Th}, note)``: the paper's Th (Eq. 20), or under the ``thresholds=calibrated`` reading each
+    FDD filter's D12 thresholds calibrated on fault-free runs of this scenario with the same filter settings."""
+    fdd_filters = sorted({VARIANTS[n].fdd for n in names} & {"a_aekf", "aekf"})
+    if ctx.reading.settings("thresholds")["thresholds"] != "calibrated" or not fdd_filters:
+        return {f: PAPER_THRESHOLDS for f in fdd_filters}, f"thresholds Th = {PAPER_THRESHOLDS} (Eq. 20)"
+    settings = filter_settings(sc, filter_reading)
+    del settings["Te"]
+    cal = calibrated_thresholds(ctx, sc, fdd_filters, **settings)
+    th = {f: usable_thresholds(cal[f].thresholds) for f in fdd_filters}
+    return th, "thresholds calibrated on fault-free runs (D12): " + "; ".join(
+        f"{f} Th = ({cal[f].thresholds[0]:.4g}, {cal[f].thresholds[1]:.4g})" for f in fdd_filters)
+
+
 @experiment("e5", title="closed-loop active FTC: A-AEKF + decision + NTSC-FTC", reproduces="Sec. II-D, Fig. 1")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -322,7 +345,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     sc = scenario(prof["horizon"], prof["faults"], seeds)
     names = prof["variants"]
     gains, gains_note, gains_source = ntsc_gains(ctx)
-    sims = map_tasks(simulate_variant, [(n, sc, gains) for n in names], ctx.jobs)
+    filter_reading = ctx.reading.overrides("filter")
+    thresholds, th_note = decision_thresholds(ctx, sc, names, filter_reading)
+    sims = map_tasks(simulate_variant, [(n, sc, gains, filter_reading, thresholds) for n in names], ctx.jobs)
     res = dict(zip(names, sims))
     wins = windows(sc, prof["transient"])
 
@@ -343,7 +368,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             f"Profile {ctx.profile}: horizon {sc.horizon} s, Te = {sc.Te} s, faults: "
             + "; ".join(f"ρ{f.actuator} = {f.magnitude:g} on [{f.start:g}, {'end' if f.end is None else f'{f.end:g}'})" for f in sc.faults)
             + f"; true noise Q = {E3_Q:g} I2, R = {E3_R:g} I2; no disturbance; u_max = {sc.u_max} N m. "
-            f"A-AEKF: Q̂0 = R̂0 = {FILTER_Q0:g}, x̂0 = 0, ρ̂0 = 0, P0 = I, b = 0.999; thresholds Th = {PAPER_THRESHOLDS}; "
+            f"A-AEKF: Q̂0 = R̂0 = {FILTER_Q0:g}, x̂0 = 0, ρ̂0 = 0, P0 = I, b = 0.999"
+            + (f" (reading: {', '.join(f'{k} = {v}' for k, v in filter_reading.items())})" if filter_reading else "")
+            + f"; {th_note}; "
             "reconfiguration: ρ̃_i = clip(ρ̂_i, 0, 0.95) while flag i is up, else 0 (Fig. 1, D16). Variants: "
             + "; ".join(f"{n} = {VARIANTS[n].label}" for n in names)
             + f". {gains_note}. SMC-FTC: λ = k = 5. Metrics on the applied torque, per window; seed0 = first seed; "
@@ -373,7 +400,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "E5: fault detection and isolation by the A-AEKF inside the closed loop",
             pd.DataFrame(fdd_rows),
             notes=f"Per fault event (fdd_ftc.estimation.fdd_metrics), start-up {prof['transient']:g} s excluded; "
-            "thresholds Th = (0.05, 0.06) (Eq. 20). 'detected'/'isolated' means are the fraction of runs.",
+            f"{th_note}. 'detected'/'isolated' means are the fraction of runs.",
         ))
 
     claims = _claims(wm, wins, names, seeds, fdd)
@@ -382,7 +409,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     with Recording(path, "e5", seed=seeds[0]) as rec:
         t = sc.times()
         rec.series("fault/true", t, sc.rho(t), ("rho1", "rho2"))
-        rec.series("fdd/threshold", t[[0, -1]], np.tile(PAPER_THRESHOLDS, (2, 1)), ("rho1", "rho2"))
+        rec.series("fdd/threshold", t[[0, -1]], np.tile(thresholds.get(FILTER, PAPER_THRESHOLDS), (2, 1)), ("rho1", "rho2"))
         for n, r in res.items():
             _log(rec, n, r)
         times, texts = fault_events(sc)

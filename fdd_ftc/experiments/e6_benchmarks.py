@@ -53,6 +53,10 @@ PROFILES = {
 }
 
 
+SBO_METHODS = ("sbo", "it2fsbo")
+LIBRARY_METHODS = ("ga", "pso")  # the baselines a library implements (DE is scipy's; D20)
+
+
 @dataclass(frozen=True)
 class Task:
     function: str
@@ -62,6 +66,17 @@ class Task:
     dim: int
     budget: int
     pop_size: int
+    options: tuple = ()  # ((keyword, value), ...) a non-literal reading passes to minimize (fdd_ftc.readings)
+
+
+def reading_options(ctx: RunContext, method: str) -> tuple:
+    """What the run's reading changes for ``method``: the SBO mutation (D28) for SBO/IT2FSBO, the library of
+    the GA/PSO baselines (D20, D27); nothing under the literal reading."""
+    if method in SBO_METHODS:
+        return tuple(ctx.reading.overrides("sbo").items())
+    if method in LIBRARY_METHODS:
+        return tuple(ctx.reading.overrides("baselines").items())
+    return ()
 
 
 def run_seeds(seed: int, function: str) -> tuple[int, int]:
@@ -77,15 +92,23 @@ def run_task(task: Task) -> tuple[Task, float, np.ndarray, float]:
     start = time.perf_counter()
     res = minimize(
         f.objective(np.random.default_rng(noise_seed)), f.bounds(task.dim), method=task.method,
-        budget=task.budget, pop_size=task.pop_size, seed=opt_seed,
+        budget=task.budget, pop_size=task.pop_size, seed=opt_seed, **dict(task.options),
     )
     return task, res.fun, res.history.best, time.perf_counter() - start
 
 
 def _run_all(tasks: list[Task], ctx: RunContext) -> list[tuple[Task, float, np.ndarray, float]]:
-    """Every task, spread over ``ctx.jobs`` processes one at a time; results in task order."""
-    bar = dict(total=len(tasks), desc="e6 (function, algorithm, run)", unit="run")
-    return list(ctx.progress_bar(map_items(run_task, tasks, ctx.jobs), **bar))
+    """Every task, spread over ``ctx.jobs`` processes one at a time; results in task order.
+
+    Runs are kept in ``ctx.produced`` for the rest of the invocation: a task is a pure function of its fields
+    (seeds included), so the readings study re-runs only the tasks a reading changes (the SBO methods under
+    another mutation, GA/PSO under another library)."""
+    done = ctx.produced.setdefault("e6_runs", {})
+    todo = [t for t in dict.fromkeys(tasks) if t not in done]
+    bar = dict(total=len(todo), desc="e6 (function, algorithm, run)", unit="run")
+    for out in ctx.progress_bar(map_items(run_task, todo, ctx.jobs), **bar):
+        done[out[0]] = out
+    return [done[t] for t in tasks]
 
 
 def summary_table(finals: pd.DataFrame, functions, methods) -> pd.DataFrame:
@@ -206,7 +229,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     seeds = ctx.seed_list(max(runs.values()))
     # Heaviest tasks first keeps both workers busy to the end.
     tasks = [
-        Task(fn, m, r, seeds[r], prof.dim, prof.budget, prof.pop_size)
+        Task(fn, m, r, seeds[r], prof.dim, prof.budget, prof.pop_size, reading_options(ctx, m))
         for m in ("ga", "pso", "de", "it2fsbo", "sbo") for fn in functions for r in range(runs[m])
     ]
     results = _run_all(tasks, ctx)

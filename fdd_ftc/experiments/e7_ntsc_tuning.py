@@ -73,7 +73,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     print(f"e7: {2 * len(ctx.seed_list(prof['runs']))} tuning runs of {prof['budget']} evaluations on {ctx.jobs} process(es)",
           file=sys.stderr)
-    seeds, problem, results = tuning_runs(ctx)
+    seeds, problem, results = tuning_runs(ctx, ctx.reading.overrides("sbo"))
 
     # reference: the untuned SPEC §3 defaults (β = 5, μ = 0.05, p/q = 5/3 -> κ index of (5, 3))
     default_z = np.array([5.0, 5.0, 0.05, 0.05, *([P_Q_PAIRS.index((5, 3)) + 0.5] * 2)])
@@ -106,7 +106,9 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     # tuned gains for E4/E5: the best IT2FSBO run over all seeds, handed on in memory and written with its provenance
     tuned = best_gains_payload(ctx, seeds, problem, results)
-    ctx.produced["tuned_gains"] = tuned
+    if not ctx.reading.overrides("sbo"):
+        # E4/E5 always use gains from the literal optimiser (P-R2): another SBO reading is judged here only
+        ctx.produced["tuned_gains"] = tuned
 
     path = ctx.rrd_path("e7")
     with Recording(path, "e7", seed=seeds[0]) as rec:

@@ -35,6 +35,8 @@ class RunContext:
     progress: bool = False
     reading: Reading = LITERAL  # --reading axis=option,...: the paper's ambiguities (fdd_ftc.readings)
     gains: Path | None = None  # --gains FILE: the NTSC gains E4/E5 use (else E7's, tuned in this invocation)
+    study: bool = False  # a run inside the readings study: claims are what counts; recorded runs are shared
+    # (ctx.records) and work that feeds no claim (reference cross-checks, sensitivity tables) is skipped
     produced: dict = field(default_factory=dict, compare=False, repr=False)  # what earlier experiments of this
     # invocation hand on (E7's tuned gains); never read back from files an earlier run left in out_dir
 
@@ -50,7 +52,7 @@ class RunContext:
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.gains is not None:
             object.__setattr__(self, "gains", Path(self.gains))
-        if isinstance(self.reading, str):
+        if self.reading is None or isinstance(self.reading, str):
             object.__setattr__(self, "reading", Reading.parse(self.reading))
         if not isinstance(self.reading, Reading):
             raise ConfigError("reading", self.reading, "must be a fdd_ftc.readings.Reading or its text form axis=option,...")
@@ -63,6 +65,11 @@ class RunContext:
         """Seeds ``base_seed, base_seed + 1, ...``: ``--seeds`` many, else the profile's default."""
         n = self.seeds if self.seeds is not None else default_count
         return list(range(self.base_seed, self.base_seed + n))
+
+    @property
+    def records(self) -> dict | None:
+        """The cache of recorded runs a study shares between readings (None outside a study: nothing kept)."""
+        return self.produced.setdefault("records", {}) if self.study else None
 
     def rrd_path(self, name: str) -> Path:
         return self.out_dir / "rrd" / f"{name}.rrd"

@@ -20,6 +20,7 @@ def run_experiment(eid: str, ctx: RunContext) -> tuple[ExperimentResult, list[Pa
     start = time.perf_counter()
     result = exp.run(ctx)
     elapsed = time.perf_counter() - start
+    ctx.produced.setdefault("claims", {})[eid] = list(result.claims)  # the readings study's literal column
     prov = Provenance.collect(eid, ctx.profile, result.seeds, result.inputs, reading=ctx.reading.label)
     written: list[Path] = []
     for table in result.tables:
