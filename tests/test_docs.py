@@ -26,7 +26,7 @@ PAPER_EQUATIONS = 38  # the paper numbers its equations 1..38
 D_CITATION = re.compile(r"(?<![\w∂])D(\d+)\b(?!\s*=)")  # not `D11 = ...` / `∂D11` (inertia-matrix entries)
 NOQA = re.compile(r"noqa:\s*[A-Z]\d+(\s*,\s*[A-Z]\d+)*")  # linter codes such as pydocstyle's D401
 EQ_CITATION = re.compile(r"\bEqs?\.\s*\(?(\d+)\)?((?:\s*(?:-|–|/|,|and)\s*\d+\b)*)")
-CODE_REF = re.compile(r"`((?:fdd_ftc|tests|benchmarks|reproduce)/[\w/]+\.py)(?::([\w.]+))?`((?:, `[\w.]+`)*)")
+CODE_REF = re.compile(r"`((?:fdd_ftc|tests|benchmarks|reproduce)/[\w/]+\.py)(?::([\w.]+))?`((?:,\s+`[\w.]+`)*)")
 
 
 def _text(path: Path) -> str:
