@@ -2,7 +2,7 @@
 
 Blocks (see `fdd_ftc.blocks`): plant (`fdd_ftc.plant`), sensor and loop (`fdd_ftc.loop.simulate`),
 estimators (`fdd_ftc.estimation`), controllers (`fdd_ftc.control`), optimisers (`fdd_ftc.optim`).
-Equation numbers refer to the paper, D-numbers to the decisions in SPEC.md.
+Equation numbers refer to the paper (docs/equations.md), D-numbers to the decisions in docs/decisions.md.
 """
 
 from .errors import ConfigError

@@ -121,6 +121,8 @@ def _cmd_reproduce(args) -> int:
         jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
     )
+    if args.experiment == "all" and not ctx.reading.literal:
+        ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
     check_output_folder(ctx.out_dir)  # files a run reads back are validated before anything starts
     if ctx.gains is not None:
         from .experiments.common import load_tuned_gains

@@ -135,7 +135,7 @@ def ntsc_gains(ctx) -> tuple[NTSCGains, str, str]:
         gains, prov = NTSCGains(beta=g["beta"], mu=g["mu"], p=g["p"], q=g["q"]), payload["provenance"]
         source = f"tuned by {describe_provenance(prov)} in this invocation"
     # A reading of the NTSC law (exponent, ε, φ) applies on top of the tuned gains: the same tuned β, μ, p/q
-    # under another defensible law (project decision P-R2 in docs/decisions.md: no re-tuning per reading).
+    # under another defensible law (docs/decisions.md, Readings: no re-tuning per reading).
     changed = ctx.reading.overrides("ntsc")
     if changed:
         gains = replace(gains, **changed)

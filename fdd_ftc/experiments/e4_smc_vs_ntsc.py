@@ -13,8 +13,9 @@ Decisions (SPEC is silent):
   case, so E4 and E5 run the same plant; the controllers see the true state (``feedback="true"``), so
   only the process noise reaches them. Saturation ``u_max = 200 N m`` (D5).
 - NTSC's robustness term (D15) uses the scenario's bound: ``dm = 0.1`` where the disturbance acts, 0 in
-  the nominal case. SMC as in SPEC §3 (λ = k = 5). NTSC gains: E7's tuned gains when
-  ``<out>/tuned_gains.json`` exists, else SPEC §3's defaults (the table notes say which).
+  the nominal case. SMC as in SPEC §3 (λ = k = 5). NTSC gains (:func:`~fdd_ftc.experiments.common.ntsc_gains`):
+  ``--gains FILE``, else E7's tuning in the same invocation, else E7's tuning run here; never a file an
+  earlier run left in ``--out`` (the table header says which).
 - Metrics (:mod:`fdd_ftc.control.metrics`) use the applied (saturated) torque.
 - Chattering-free is judged against the torque that tracks θd exactly, ``u_ref = D(θd) θ̈d + C θ̇d + g``
   on the reference trajectory: its total variation is the smooth part every good controller must have.

@@ -107,7 +107,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     # tuned gains for E4/E5: the best IT2FSBO run over all seeds, handed on in memory and written with its provenance
     tuned = best_gains_payload(ctx, seeds, problem, results)
     if not ctx.reading.overrides("sbo"):
-        # E4/E5 always use gains from the literal optimiser (P-R2): another SBO reading is judged here only
+        # E4/E5 always use gains from the literal optimiser (docs/decisions.md, Readings); another SBO reading is judged here only
         ctx.produced["tuned_gains"] = tuned
 
     path = ctx.rrd_path("e7")
