@@ -1,0 +1,113 @@
+"""Readings as data (fdd_ftc.readings), the study's cells against runs by hand, and the claims' deciding comparison."""
+
+import numpy as np
+import pytest
+
+from fdd_ftc.claims import AllOf, AnyOf, Compare, Measurement, Not, deciding
+from fdd_ftc.errors import ConfigError
+from fdd_ftc.experiments import RunContext, run_experiment
+from fdd_ftc.experiments.readings_study import _claims, robustness, study_plan
+from fdd_ftc.reports import read_claims_file
+from fdd_ftc.readings import AXES, AXIS_BY_NAME, LITERAL, Reading, filter_cross_product, one_at_a_time
+
+
+def test_every_axis_has_exactly_one_literal_option_with_a_source():
+    for ax in AXES:
+        assert sum(o.literal for o in ax.options) == 1, ax.name
+        assert len({o.name for o in ax.options}) == len(ax.options), ax.name
+        assert all(o.source.strip() for o in ax.options), ax.name
+
+
+def test_parse_label_round_trip_and_canonical_form():
+    r = Reading.parse("b=0.99, guard=forgetting_abs")
+    assert r.label == "guard=forgetting_abs,b=0.99"  # axis order, whatever the order typed
+    assert Reading.parse(r.label) == r
+    assert Reading.parse("guard=printed,b=0.999") == LITERAL  # literal choices drop out
+    assert Reading.parse(None) == Reading.parse("") == Reading.parse("literal") == LITERAL
+    assert LITERAL.label == "literal" and LITERAL.literal
+
+
+@pytest.mark.parametrize("text, field", [
+    ("gaurd=printed", "reading"), ("guard=nope", "reading guard"), ("guard", "--reading"), ("b=0.9,b=0.99", "reading b"),
+])
+def test_bad_readings_name_the_field(text, field):
+    with pytest.raises(ConfigError) as err:
+        Reading.parse(text)
+    assert err.value.field == field
+
+
+def test_overrides_only_carry_what_a_reading_changes():
+    assert all(LITERAL.overrides(t) == {} for t in ("filter", "ntsc", "thresholds", "sbo", "baselines"))
+    r = Reading.parse("noise0=1e-6,ntsc_phi=0.1")
+    assert r.overrides("filter") == {"Q0": 1e-6, "R0": 1e-6}
+    assert r.overrides("ntsc") == {"phi": 0.1}
+    assert r.settings("filter")["guard"] == "printed"  # the full settings keep the literal options of other axes
+    assert r.affects("e4") and r.affects("e1") and not r.affects("e6")
+
+
+def test_plan_sizes():
+    n_one = sum(len(ax.options) - 1 for ax in AXES)
+    assert len(one_at_a_time()) == n_one
+    assert len(filter_cross_product()) == 5 * 3 * 5
+    plan = study_plan()
+    readings = [r for r, _, _ in plan]
+    assert len(set(readings)) == len(readings)  # nothing tried twice
+    assert LITERAL not in readings
+    singles = {r for r in one_at_a_time() if r.choices[0][0] in ("guard", "q_shape", "b")}
+    assert len(plan) == n_one + 75 - 1 - len(singles)
+    for r, kind, exps in plan:  # every reading runs on the experiments its axes can affect
+        assert set(exps) <= {e for a, _ in r.choices for e in AXIS_BY_NAME[a].affects}
+
+
+def _stored_claims(out, eid):
+    _, claims = read_claims_file(out / "claims" / f"{eid}.json")
+    return {c.id: c for c in claims}
+
+
+@pytest.mark.parametrize("eid, text", [("e1", "b=0.95"), ("e4", "ntsc_exponent=printed")])
+def test_a_matrix_cell_equals_the_experiment_run_by_hand(tmp_path, eid, text):
+    """A study cell (study mode: shared records, extras skipped) gives the verdicts and numbers of
+    ``reproduce ID --reading R`` (normal mode)."""
+    reading = Reading.parse(text)
+    by_hand = RunContext(profile="quick", out_dir=tmp_path / "hand", reading=reading)
+    run_experiment(eid, by_hand)
+    want = _stored_claims(tmp_path / "hand", eid)
+    study = RunContext(profile="quick", out_dir=tmp_path / "study")
+    got = {c.id: c for c in _claims(study, eid, reading, str(tmp_path / "tmp"))}
+    assert set(got) == set(want)
+    for cid, c in got.items():
+        assert c.verdict == want[cid].verdict, cid
+        for name, m in c.measurements.items():
+            np.testing.assert_array_equal(m.array, want[cid].measurements[name].array, err_msg=f"{cid}.{name}")
+
+
+def test_a_reading_changes_the_numbers_it_should():
+    """E4 under the printed NTSC exponent is a different controller: its claim numbers must move."""
+    a = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", LITERAL, "/tmp/fdd-ftc-test-readings")}
+    b = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", Reading.parse("ntsc_exponent=printed"), "/tmp/fdd-ftc-test-readings")}
+    moved = [cid for cid in a if any(not np.array_equal(a[cid].measurements[k].array, b[cid].measurements[k].array)
+                                     for k in a[cid].measurements)]
+    assert moved, "the printed exponent left every E4 number unchanged: the reading is not applied"
+
+
+def test_deciding_names_the_comparison_that_decides():
+    ms = {"a": Measurement(0.1), "b": Measurement(0.2), "c": Measurement(np.array([1.0, np.nan]))}
+    assert deciding(Compare("a", "<", "b"), ms) == "a 0.1 < b 0.2"
+    assert deciding(AllOf((Compare("a", "<", "b"), Compare("b", "<", 0.15))), ms) == "b 0.2 < 0.15"  # the false term
+    assert deciding(AnyOf((Compare("a", ">", "b"), Compare("a", "<", 1))), ms) == "a 0.1 < 1"  # the true term
+    assert deciding(AllOf((Compare("a", "<", "b"), Compare("c", ">", 0))), ms).startswith("c [1, nan]")  # the unknown term
+    assert deciding(Not(Compare("a", "<", "b")), ms) == "not a 0.1 < b 0.2"
+
+
+def test_robustness_flags_flips_including_not_judged():
+    import pandas as pd
+
+    cells = pd.DataFrame([
+        {"claim": "x", "reading": "literal", "kind": "literal", "verdict": "REPRODUCED", "flips": False},
+        {"claim": "x", "reading": "b=0.95", "kind": "one axis", "verdict": "NOT JUDGED", "flips": True},
+        {"claim": "y", "reading": "literal", "kind": "literal", "verdict": "NOT REPRODUCED", "flips": False},
+        {"claim": "y", "reading": "b=0.95", "kind": "one axis", "verdict": "NOT REPRODUCED", "flips": False},
+    ])
+    s = robustness(cells, {"x": "X", "y": "Y"}).set_index("claim")
+    assert s.loc["x", "status"] == "reading-dependent" and "b=0.95 → NOT JUDGED" in s.loc["x", "flipped by"]
+    assert s.loc["y", "status"] == "robust" and s.loc["y", "not reproduced"] == 1
