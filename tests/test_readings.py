@@ -111,3 +111,18 @@ def test_robustness_flags_flips_including_not_judged():
     s = robustness(cells, {"x": "X", "y": "Y"}).set_index("claim")
     assert s.loc["x", "status"] == "reading-dependent" and "b=0.95 → NOT JUDGED" in s.loc["x", "flipped by"]
     assert s.loc["y", "status"] == "robust" and s.loc["y", "not reproduced"] == 1
+
+
+def test_ekf_is_scale_invariant():
+    """Scaling Q̂, R̂ and P0 by the same c leaves the EKF's gain, hence its estimates, unchanged (Tables 5/6 notes);
+    the A-EKF, whose Sage-Husa update adds the unscaled ξξᵀ, is not (so the property is not vacuous)."""
+    from fdd_ftc.estimation import run_filter
+    from fdd_ftc.estimation.evaluation import record_runs
+    from fdd_ftc.experiments.e1_ekf_constant_noise import scenario
+
+    sim = record_runs(scenario(1.0, [0, 1]))
+    run = lambda name, c: run_filter(name, sim.u_applied, sim.y, Te=sim.scenario.Te, Q0=c * 1e-4, R0=c * 1e-3, P0=c * 1.0).x_hat
+    ref = run("ekf", 1.0)
+    for c in (1e-12, 1e6):
+        np.testing.assert_allclose(run("ekf", c), ref, rtol=1e-9, atol=1e-12)
+    assert np.max(np.abs(run("a_ekf", 1e-12) - run("a_ekf", 1.0))) > 1e-6

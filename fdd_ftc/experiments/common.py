@@ -284,6 +284,12 @@ def a_ekf_variants(extra: dict | None = None) -> dict:
     return v
 
 
+EKF_SCALE_NOTE = (
+    " The EKF's gain K = P⁻Hᵀ(H P⁻ Hᵀ + R̂)⁻¹ is unchanged when Q̂, R̂ and P0 are scaled together, so its estimates "
+    "depend only on the ratio Q̂ : R̂ and on P0 relative to them (tests/test_readings.py::test_ekf_is_scale_invariant): "
+    "with Q̂0 = R̂0 the scale 1e-20 acts only through its size relative to P0 = I, which the noise0 reading varies."
+)
+
 SENSITIVITY_NOTES = (
     "Sensitivity study, not a claim: the same recorded runs (the first {runs} seeds) filtered by variants of the "
     "A-EKF. 'biased Sage-Husa fallback': when an update is not positive definite use (1 − Γ) R̂ + Γ ξξᵀ and "

@@ -25,7 +25,7 @@ from ..estimation.models import ArmEulerModel
 from ..paper_scenarios import ASSUMED_COVARIANCE, constant_noise
 from ..recording import Recording
 from ..scenario import Scenario
-from .common import SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
+from .common import EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
@@ -73,7 +73,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         notes=(f"True Q = {TRUE_Q:g} I2 (velocities), R = {TRUE_R:g} I2 per sample; assumed Q̂0 = {ASSUMED:g} I4, "
                f"R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; horizon {sc.horizon:g} s, Te = {sc.Te:g} s, "
                f"{len(seeds)} seeds (seed0 = seed {seeds[0]}). Computed-torque tracking on the true state (D23); "
-               f"the filters read the saturated torque and the encoder measurements. " + check
+               f"the filters read the saturated torque and the encoder measurements. " + check + EKF_SCALE_NOTE
                + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
         diverged=gone,
     )

@@ -35,7 +35,7 @@ from ..paper_scenarios import ASSUMED_COVARIANCE
 from ..recording import Recording
 from ..reports import Table, summarise
 from ..scenario import NoiseSchedule, NoiseSegment, Scenario
-from .common import SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
+from .common import EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
@@ -129,7 +129,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         t, sim.x, estimates, windows, baseline="ekf", candidate="a_ekf",
         notes=(f"True Q = R = {LOW:g} I2 for t < {CHANGE_ON:g} s, {HIGH:g} I2 for {CHANGE_ON:g} <= t < {CHANGE_OFF:g} s, "
                f"{LOW:g} I2 after (D4); assumed Q̂0 = {ASSUMED:g} I4, R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; "
-               f"horizon {sc.horizon:g} s, {len(seeds)} seeds (seed0 = seed {seeds[0]})."
+               f"horizon {sc.horizon:g} s, {len(seeds)} seeds (seed0 = seed {seeds[0]})." + EKF_SCALE_NOTE
                + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
         diverged=gone,
     )
