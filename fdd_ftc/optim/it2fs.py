@@ -32,6 +32,7 @@ __all__ = [
 ]
 
 SETS = ("S", "M", "B")
+_TIE_ULPS = 16  # |y_i - c| within this many ulps counts as a tie in Karnik-Mendel's switch test
 
 #: D18 rule base: RULE_TABLE[i][j] is the consequent of "In1 is SETS[i] and In2 is SETS[j]".
 RULE_TABLE = (
@@ -67,8 +68,25 @@ def karnik_mendel(
         yl = (sum_{i<=L} y_i fbar_i + sum_{i>L} y_i f_i) / (sum_{i<=L} fbar_i + sum_{i>L} f_i)
         yr = (sum_{i<=R} ybar_i f_i + sum_{i>R} ybar_i fbar_i) / (sum_{i<=R} f_i + sum_{i>R} fbar_i)
 
-    with the rules sorted by consequent and the switch points L, R found iteratively. The loop runs over KM
-    iterations (at most M + 1), never over rows.
+    with the rules sorted by consequent and the switch points L, R found iteratively. ``yl`` is the minimum and
+    ``yr`` the maximum of the weighted mean over the firing box ``f_i <= w_i <= fbar_i`` (Eq. 35's meaning).
+    The loop runs over KM iterations (at most M + 1), never over rows.
+
+    Decisions (issue 9; the paper and SPEC are silent on degenerate firing):
+
+    * A row whose KM iterate ends on a zero denominator (possible when lower strengths are all zero, e.g. a
+      fuzzy system with a tiny ``sigma_lower``), that has not reached a fixed point after M + 1 iterations, or
+      whose endpoint ties (within 16 ulps) a consequent whose strength interval is not a point, is solved by
+      :func:`type_reduce_exhaustive` instead (every switch point evaluated, zero denominators skipped). A KM
+      fixed point with a positive denominator and no such tie satisfies the optimality conditions of the
+      weighted mean over the box (``y_i <= c`` for the rules at ``fbar``, ``y_i > c`` for those at ``f``), so
+      it is the endpoint; those rows keep KM's value bit for bit (the D18 system never reaches the fallback).
+      A tie matters when the other strengths are negligible next to the tied rule's (``c`` rounds onto
+      ``y_i`` and the switch test cannot tell the side).
+    * The endpoints are returned ordered (``min``, ``max``): they can cross only by round-off, when the
+      interval is a point (e.g. a single rule with ``y_i = ybar_i``).
+    * A row where no rule fires at all (every upper strength 0) has no type-reduced set; it gets the plain
+      mean of the consequents, ``[mean y_i, mean ybar_i]`` (so still ``yl <= yr``).
     """
     f_lower = np.asarray(f_lower, dtype=float)
     f_upper = np.asarray(f_upper, dtype=float)
@@ -82,11 +100,11 @@ def karnik_mendel(
     first = np.stack([hi[0], lo[1]])
     rest = np.stack([lo[0], hi[1]])
     ranks = np.arange(y.shape[-1])
-    # All strengths zero cannot happen with Gaussian sets; then fall back to the plain mean of the consequents.
-    fallback = np.broadcast_to(y.mean(axis=-1), lo.shape[:2])
+    fallback = np.broadcast_to(y.mean(axis=-1), lo.shape[:2])  # only where no rule fires (see above)
 
     c = _weighted_mean(0.5 * (lo + hi), y, fallback)  # KM step 1: start from the mid strengths
     switch = None
+    positive = None
     for _ in range(y.shape[-1] + 1):
         # KM step 2: switch point = last rule whose consequent is <= the current estimate.
         new_switch = np.sum(y <= c[..., None], axis=-1) - 1
@@ -94,12 +112,30 @@ def karnik_mendel(
             break  # KM step 4: switch points unchanged, c is the endpoint
         switch = new_switch
         w = np.where(ranks <= switch[..., None], first, rest)  # KM step 3
+        positive = w.sum(axis=-1) > 0.0
         c = _weighted_mean(w, y, fallback)
-    return c[0], c[1]
+    else:  # iterations used up: a row is done only if its switch point is a fixed point
+        switch = np.where(np.sum(y <= c[..., None], axis=-1) - 1 == switch, switch, -2)
+    # A consequent within round-off of c whose strength can move leaves the side of the switch point to
+    # rounding; it matters when the other rules' strengths are negligible next to its own (degenerate firing).
+    tie = np.abs(y - c[..., None]) <= _TIE_ULPS * np.finfo(float).eps * np.maximum(np.abs(y), np.abs(c[..., None]))
+    bad = (switch == -2) | ~positive | np.any(tie & (hi > lo), axis=-1)
+    if np.any(bad):
+        rows = np.flatnonzero(np.any(bad, axis=0))
+        el, er = type_reduce_exhaustive(f_lower[rows], f_upper[rows], y_left, y_right)
+        c[:, rows] = np.where(bad[:, rows], np.stack([el, er]), c[:, rows])
+    # yl > yr only by round-off (a degenerate interval, e.g. one rule with y = ybar): order the endpoints
+    return np.minimum(c[0], c[1]), np.maximum(c[0], c[1])
 
 
 def _weighted_mean(w: np.ndarray, y: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    """``Σ w y / Σ w`` over the rules, ``fallback`` where ``Σ w = 0``."""
+    """``Σ w y / Σ w`` over the rules, ``fallback`` where ``Σ w = 0``.
+
+    The weights are first scaled by a power of two that brings their largest into [0.5, 1): exact, so the
+    result is bit for bit unchanged in the normal floating-point range, while subnormal strengths (a tiny
+    ``sigma_lower``) keep their precision instead of losing it in ``w * y``.
+    """
+    w = np.ldexp(w, -np.frexp(w.max(axis=-1))[1][..., None])
     total = w.sum(axis=-1)
     return np.divide((w * y).sum(axis=-1), total, out=fallback.copy(), where=total > 0.0)
 
@@ -107,18 +143,24 @@ def _weighted_mean(w: np.ndarray, y: np.ndarray, fallback: np.ndarray) -> np.nda
 def type_reduce_exhaustive(
     f_lower: np.ndarray, f_upper: np.ndarray, y_left: np.ndarray, y_right: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Reference for tests: Eq. 35 evaluated at every switch point (0..M) of the sorted rules, min/max taken."""
+    """Eq. 35 evaluated at every switch point (0..M) of the sorted rules, min (yl) / max (yr) taken.
+
+    The reference KM is tested against, and KM's answer on the rows where its iteration cannot be trusted.
+    A switch point whose denominator is 0 is skipped; a row where every switch point has a zero denominator
+    (no rule fires) gets the mean of the consequents, as in :func:`karnik_mendel`.
+    """
+    f_lower = np.atleast_2d(np.asarray(f_lower, dtype=float))
+    f_upper = np.atleast_2d(np.asarray(f_upper, dtype=float))
     out = []
     for y, left in ((np.asarray(y_left, float), True), (np.asarray(y_right, float), False)):
         order = np.argsort(y, kind="stable")
         y, lo, hi = y[order], f_lower[:, order], f_upper[:, order]
-        cands = []
-        for k in range(y.size + 1):
-            first = np.arange(y.size) < k
-            w = np.where(first, hi, lo) if left else np.where(first, lo, hi)
-            cands.append((w @ y) / w.sum(axis=1))
-        cands = np.stack(cands, axis=1)
-        out.append(cands.min(axis=1) if left else cands.max(axis=1))
+        first = np.arange(y.size + 1)[:, None] > np.arange(y.size)[None, :]  # (M + 1, M): rule i < k
+        w = np.where(first[None], hi[:, None], lo[:, None]) if left else np.where(first[None], lo[:, None], hi[:, None])
+        empty = np.full(w.shape[:-1], np.inf if left else -np.inf)  # (N, M + 1): skipped when Σ w = 0
+        cands = _weighted_mean(w, y, empty)
+        best = cands.min(axis=1) if left else cands.max(axis=1)
+        out.append(np.where(np.isfinite(best), best, y.mean()))
     return out[0], out[1]
 
 
