@@ -5,7 +5,7 @@ import pytest
 
 from fdd_ftc.optim import get_function, minimize
 from fdd_ftc.optim.it2fs import IntervalType2FLS
-from fdd_ftc.optim.sbo import bowerbird_fitness, roulette, run_sbo
+from fdd_ftc.optim.sbo import SBOSearch, SBOSettings, bowerbird_fitness, roulette, run_sbo
 
 
 def test_fitness_transform_eq31():
@@ -31,8 +31,8 @@ def test_stays_in_bounds_and_elite_never_worsens(fls):
         return np.sum((X - 100.0) ** 2, axis=1)
 
     states = []
-    run_sbo(objective, lower, upper, budget=3000, pop_size=20, rng=np.random.default_rng(4), fls=fls,
-            observer=lambda k, pop, cost: states.append((pop.copy(), cost.copy())))
+    search = SBOSearch(lower, upper, pop_size=20, rng=np.random.default_rng(4), settings=SBOSettings(fls=fls))
+    run_sbo(objective, search, budget=3000, observer=lambda k, pop, cost: states.append((pop.copy(), cost.copy())))
     X = np.concatenate(seen)
     assert X.shape[0] == 3000
     assert np.all(X >= lower) and np.all(X <= upper)
