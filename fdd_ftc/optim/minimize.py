@@ -74,7 +74,7 @@ def minimize(
         per row) and returns the ``N`` costs, shape ``(N,)``. With ``vectorized=False`` it takes one point of
         shape ``(d,)`` and returns a float (any method). NaN costs count as ``+inf``.
     bounds
-        A ``scipy.optimize.Bounds`` (``lb``/``ub`` arrays, or scalars when ``x0`` gives the dimension;
+        A ``scipy.optimize.Bounds`` (``lb``/``ub`` arrays, or scalars broadcast to the dimension of ``x0``;
         ``keep_feasible`` is implied: every method stays in the box) or ``d`` pairs ``(lower, upper)``;
         finite, ``lower < upper``.
     method
@@ -228,10 +228,10 @@ def check_bounds(bounds, dim: int | None = None) -> tuple[np.ndarray, np.ndarray
         lb, ub = _as_float(bounds.lb, "bounds.lb"), _as_float(bounds.ub, "bounds.ub")
         if lb.ndim > 1 or ub.ndim > 1:
             raise ConfigError("bounds", bounds, "Bounds with 1-D (or scalar) lb and ub")
-        if lb.ndim == 0 and ub.ndim == 0:
-            if dim is None:
-                raise ConfigError("bounds", bounds, "Bounds with scalar lb and ub need x0 to give the dimension")
-            lb, ub = np.full(dim, lb), np.full(dim, ub)
+        if dim is not None and lb.size == 1 and ub.size == 1:
+            # scipy stores Bounds(-2, 2) as 1-element arrays and broadcasts them against x0 (as in
+            # scipy.optimize.minimize); without x0 they are a 1-D box (as in differential_evolution)
+            lb, ub = np.full(dim, lb.reshape(-1)[0]), np.full(dim, ub.reshape(-1)[0])
         try:
             lb, ub = np.broadcast_arrays(lb, ub)
         except ValueError:
