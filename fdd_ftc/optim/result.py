@@ -14,6 +14,7 @@ STATUS = {
     0: "evaluation budget used",
     1: "the library stopped by itself before the budget",
     2: "no finite cost was found",
+    3: "ask/tell: stopped by the caller before the budget (or no budget)",
     99: "stopped by the callback",
 }
 
