@@ -56,7 +56,9 @@ def test_list_prints_one_experiment_a_line(fdd_ftc_cli):
     done = fdd_ftc_cli("list")
     assert done.returncode == 0
     ids = [line.split("\t")[0] for line in done.stdout.splitlines()]
-    assert "e0" in ids and ids == sorted(ids, key=lambda s: int(s[1:]))
+    numbered = [i for i in ids if i[1:].isdigit()]
+    assert "e0" in ids and numbered == sorted(numbered, key=lambda s: int(s[1:]))
+    assert ids[-1] == "readings"  # the study runs last: it re-judges every other experiment's claims
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ import rerun.blueprint as rrb
 from scipy.stats import rankdata, ranksums
 
 from ..optim import FUNCTIONS, METHODS, minimize, table2
-from ..optim.baselines import BASELINE_DEFAULTS, library_of
+from ..optim.baselines import implementation
 from ..parallel import map_items
 from ..recording import Recording
 from ..claims import Claim, Compare, Measurement
@@ -238,18 +238,17 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     t3 = summary_table(finals, functions, methods)
     ranks = rank_table(t3, methods)
-    versions = ", ".join(f"{m}: {' '.join(library_of(m))}" for m in methods)
+    library = ctx.reading.overrides("baselines").get("library")  # None: each method's default library
+    versions = "; ".join(f"{m} = {implementation(m, library if m in LIBRARY_METHODS else None)}" for m in methods)
     settings = (
         f"{len(functions)} functions, dimension {prof.dim}, population {prof.pop_size}, {prof.budget:,} "
         f"function evaluations per run (enforced by a counter around the objective, D20), runs per algorithm: "
         + ", ".join(f"{m} {runs[m]}" for m in methods) + "."
     )
     notes = (
-        f"{settings} Libraries: {versions}. SBO: alpha = 0.94, mutation p = 0.05 per coordinate, sigma = 0.02 "
-        f"(Bmax - Bmin); IT2FSBO: alpha per bird from the D18 fuzzy system, gamma = 1. GA = mealpy GA.BaseGA "
-        f"{BASELINE_DEFAULTS['ga']}, PSO = mealpy PSO.OriginalPSO {BASELINE_DEFAULTS['pso']}, DE = "
-        f"scipy.optimize.differential_evolution {BASELINE_DEFAULTS['de']}, vectorized, updating='deferred', "
-        f"population set by `init` (uniform), polish=False. std uses ddof = 1; p_vs_it2fsbo = Wilcoxon rank-sum "
+        f"{settings} Implementations (library, version, class, call mode, settings): {versions}. SBO: alpha = 0.94, "
+        f"mutation p = 0.05 per coordinate, sigma = 0.02 (Bmax - Bmin); IT2FSBO: alpha per bird from the D18 fuzzy "
+        f"system, gamma = 1. DE's population is set by `init` (uniform). std uses ddof = 1; p_vs_it2fsbo = Wilcoxon rank-sum "
         f"(scipy.stats.ranksums) against IT2FSBO; rank = rank of the mean among the algorithms on that function "
         f"(1 = lowest). A run stops early only if the library stops by itself (scipy's DE when its whole "
         f"population has one cost, e.g. on F6). "
