@@ -12,7 +12,7 @@ STAMP  := $(VENV)/.installed
 
 export RERUN_ANALYTICS := 0
 
-.PHONY: reproduce test bench bench-compare env clean
+.PHONY: reproduce test bench bench-compare env clean mutants
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -38,6 +38,14 @@ bench: $(STAMP)
 
 bench-compare: bench
 	$(BIN)/python benchmarks/compare.py benchmarks/baseline.json benchmarks/results/latest.json
+
+# mutation testing of the core pure-Python modules ([tool.mutmut] in pyproject.toml; slow, not part of `make test`):
+# kill rate and surviving mutants to reports/mutants.md
+mutants: $(STAMP)
+	$(BIN)/python -m pip install --quiet "mutmut==3.8.1"
+	rm -rf mutants
+	$(BIN)/mutmut run --max-children $(JOBS) > /dev/null 2>&1 || true
+	$(BIN)/python tools/mutants_report.py reports/mutants.md
 
 clean:
 	rm -rf reports/rrd reports/quick .pytest_cache
