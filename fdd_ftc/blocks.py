@@ -1,9 +1,13 @@
 """The block interfaces of the closed loop (Drake-style: explicit inputs and outputs).
 
     plant --x--> sensor --y--> estimator --x̂, ρ̂--> decision --flags--> controller --u--> plant
+      ^                                                                                  |
+      +------------------------------ process noise w (on the velocities) <--------------+
 
 Each block holds its own batched state (leading axis B = runs) and is reset before a simulation.
 Blocks never read each other's internals; `fdd_ftc.loop.simulate` wires them in one place.
+The random blocks (sensor, process noise) are reset with the seeds of the batch, one run per seed, and
+draw every random number from streams derived from those seeds (`fdd_ftc.noise`, `fdd_ftc.sensor`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,32 @@ class EstimateOutput:
     x_hat: np.ndarray
     rho_hat: np.ndarray | None = None
     extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class SensorOutput:
+    """Sensor output: measurement ``y`` (B, 2) — NaN where a sample is lost — and diagnostics (each (B, k))."""
+
+    y: np.ndarray
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Sensor(Protocol):
+    def reset(self, seeds: tuple[int, ...]) -> None: ...
+
+    def __call__(self, t: float, x: np.ndarray) -> SensorOutput:
+        """The measurement of the true state ``x`` (B, 4) at sample ``t``; called once per sample, in order."""
+        ...
+
+
+@runtime_checkable
+class ProcessNoiseSource(Protocol):
+    def reset(self, seeds: tuple[int, ...]) -> None: ...
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The increment (B, 2) added to the joint velocities after the plant step from ``t`` (D4)."""
+        ...
 
 
 @runtime_checkable

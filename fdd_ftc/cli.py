@@ -151,8 +151,26 @@ def _cmd_simulate(args) -> int:
     with Recording(args.out, f"simulate-{scenario.name}", seed=seeds[0]) as rec:
         log_simulation(rec, result, "computed_torque", run=0)
         rec.blueprint(simulation_blueprint("computed_torque"))
+    _warn_diverged(result)
     print(args.out)
     return 0
+
+
+MAX_DIVERGENCE_LINES = 5  # more diverged runs than this: one summary line
+
+
+def _warn_diverged(result) -> None:
+    """One warning line on stderr per diverged run, or one summary line when there are many."""
+    from .sim_views import divergence_text
+
+    runs = [int(i) for i in result.diverged.nonzero()[0]]
+    if len(runs) > MAX_DIVERGENCE_LINES:
+        first = min(runs, key=lambda i: result.diverged_at[i])
+        print(f"fdd-ftc: warning: {len(runs)} of {len(result.seeds)} runs diverged (first: seed {result.seeds[first]} at "
+              f"t = {result.diverged_at[first]:g} s); their samples after that are NaN", file=sys.stderr)
+        return
+    for i in runs:
+        print(f"fdd-ftc: warning: {divergence_text(result, i)}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -247,6 +247,27 @@ class Plant:
             return rk4_step(x, u, t, dt, self.params, rho, dist)
         return euler_step(x, u, dt, self.params, rho, 0.0 if dist is None else dist(t))
 
+    def sample_step(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho: np.ndarray, w: np.ndarray,
+                    x_out: np.ndarray, ua_out: np.ndarray) -> None:
+        """One sample of the closed loop for a batch, into ``x_out`` (B, 4) and ``ua_out`` (B, 2): the applied
+        torque ``ua = sat(u)`` (D5), the step of :meth:`advance` under ``ua`` and the true ``ρ`` (2,) held
+        (D3), then the process-noise increment ``w`` (B, 2) added to the velocities (D4).
+
+        RK4 runs the compiled `fdd_ftc.kernels.plant_rk4.sample_step_batch`; otherwise (or with
+        ``FDD_FTC_NO_NUMBA=1``) :meth:`saturate`, :meth:`advance` and ``+ w``, the reference it is tested against.
+        """
+        if self.integrator == "rk4" and kernels.ENABLED:
+            from .kernels.plant_rk4 import sample_step_batch
+
+            shape = x.shape[:1] + (2,)
+            u_max = np.inf if self.u_max is None else float(self.u_max)
+            sample_step_batch(x, _as_batch(u, shape), u_max, _as_batch(rho, (2,)), t, dt,
+                              self._kernel_constants, float(self.disturbance_amplitude), _as_batch(w, shape), x_out, ua_out)
+            return
+        ua_out[...] = self.saturate(u)
+        x_out[...] = self.advance(x, ua_out, t, dt, rho)
+        x_out[:, 2:] += w
+
     @functools.cached_property
     def _kernel_constants(self) -> np.ndarray:
         return np.array(arm_constants(self.params))

@@ -27,6 +27,15 @@ TOML layout (all keys optional; defaults are the paper's set-up, SPEC §1 and §
     start = 0.0
     Q = 1e-4                # scalar -> q I, [a, b] -> diag, [[..],[..]] -> full 2x2
     R = 1e-5
+    [sensor]                # encoder dropouts, spikes and faults (fdd_ftc.sensor); default: none
+    dropout_probability = 0.01   # per sample; a number (both encoders) or [p1, p2]; a lost sample is NaN
+    spike_probability = 0.001    # per sample, outliers of +-spike_size (either sign)
+    spike_size = 0.1             # rad
+    [[sensor.events]]       # several allowed
+    encoder = 1             # 1 or 2
+    kind = "dropout"        # "dropout" (NaN), "stuck" (repeats its last output), "bias" (adds value)
+    start = 5.0
+    end = 6.0               # optional: to the end
 """
 
 from __future__ import annotations
@@ -42,6 +51,7 @@ from .errors import ConfigError
 from .params import ArmParams
 from .plant import INTEGRATORS, Plant
 from .reference import Reference
+from .sensor import SensorConfig
 
 FAULT_KINDS = ("step", "interval", "ramp")
 PAPER_X0 = (0.5, 0.5, math.pi / 2, math.pi)  # Sec. III-B
@@ -196,6 +206,7 @@ class Scenario:
     u_max: float | None = 200.0  # D5
     integrator: str = "rk4"  # D3
     seeds: tuple[int, ...] = (0,)
+    sensor: SensorConfig = SensorConfig()  # D4 encoders; dropouts, spikes, sensor events (fdd_ftc.sensor)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -219,6 +230,8 @@ class Scenario:
             raise ConfigError("seeds", self.seeds, "must not repeat a seed")
         object.__setattr__(self, "seeds", tuple(int(s) for s in seeds))
         object.__setattr__(self, "faults", tuple(self.faults))
+        if not isinstance(self.sensor, SensorConfig):
+            raise ConfigError("sensor", self.sensor, "must be a fdd_ftc.sensor.SensorConfig")
 
     # -- derived quantities -------------------------------------------------------------------------
     @property
@@ -275,6 +288,8 @@ class Scenario:
             kw["faults"] = tuple(
                 _build(Fault, f, f"faults[{i}]", extra={"where": f"faults[{i}]"}) for i, f in enumerate(_list(data["faults"], "faults"))
             )
+        if "sensor" in data:
+            kw["sensor"] = SensorConfig.from_dict(data["sensor"])
         if "noise" in data:
             kw["noise"] = NoiseSchedule(
                 tuple(
@@ -314,6 +329,7 @@ class Scenario:
                 for f in self.faults
             ],
             "noise": [{"start": s.start, "Q": [list(r) for r in s.Q], "R": [list(r) for r in s.R]} for s in self.noise.segments],
+            "sensor": self.sensor.to_dict(),
         }
         return d
 

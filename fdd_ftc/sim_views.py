@@ -1,7 +1,7 @@
 """Logging a closed-loop `SimResult` to a Recording, and the blueprint that lays it out.
 
 Shared by the ``simulate`` command and the experiments: truth, reference, tracking errors, torques,
-true ρ, the arm as 2-D line strips over time, and fault events.
+true ρ, the arm as 2-D line strips over time, fault events, and the divergence of a stopped run.
 """
 
 from __future__ import annotations
@@ -54,6 +54,15 @@ def log_simulation(rec: Recording, result: SimResult, controller: str, run: int 
     rec.line_strips(f"arm/{controller}", t_arm, strips)
     times, texts = fault_events(result.scenario)
     rec.text_events("events", times, texts, level="WARN")
+    if np.isfinite(result.diverged_at[run]):  # the run was stopped (fdd_ftc.loop, divergence convention)
+        rec.text_events("events/divergence", [float(result.diverged_at[run])],
+                        [divergence_text(result, run)], level="ERROR")
+
+
+def divergence_text(result: SimResult, run: int) -> str:
+    """One line naming a stopped run: its seed and the time of its first non-finite sample."""
+    return (f"run {run} (seed {result.seeds[run]}) diverged at t = {result.diverged_at[run]:g} s: state, estimate or "
+            "torque not finite; later samples are NaN")
 
 
 def simulation_blueprint(controller: str) -> rrb.Blueprint:
