@@ -63,7 +63,7 @@ def test_estimator_protocol_in_the_closed_loop(recorded):
     sc, res = recorded
     block = make_filter("a_aekf", Te=sc.Te)
     assert isinstance(block, Estimator)
-    closed = simulate(sc.with_(horizon=0.4), ComputedTorque(sc.arm), estimator=block)
+    closed = simulate(sc.with_(horizon=0.4), ComputedTorque(sc.arm), estimator=block, outputs="all")
     offline = run_filter("a_aekf", closed.u_applied, closed.y, Te=sc.Te)
     np.testing.assert_allclose(closed.x_hat, offline.states, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(closed.rho_hat, offline.rho_hat, rtol=1e-12, atol=1e-14)
