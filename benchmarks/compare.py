@@ -28,6 +28,10 @@ def markdown(path: Path) -> str:
         if r is None:
             lines.append(f"| {t.get('what', key)} | – | – | – | – | not measured |")
             continue
+        if "bytes_per_run_step" in r:  # a memory benchmark: bytes, not a ratio
+            met = "yes" if r["bytes_per_run_step"] <= t["bytes_max"] else "**no**"
+            lines.append(f"| {t.get('what', key)} | {r['bytes_per_run_step']:.0f} B | – | – | <= {t['bytes_max']:g} B | {met} |")
+            continue
         if "ratio_min" in t:
             target, met = f"ratio >= {t['ratio_min']:g}", r["ratio"] >= t["ratio_min"]
         elif "ours_us_max" in t:
