@@ -77,6 +77,11 @@ def main(argv: list[str]) -> int:
         rb, rn = b.get("ratio"), n.get("ratio")
         change = f"{100 * (rn / rb - 1):+.0f}%" if rb and rn else "–"
         fmt = lambda v: f"{v:10.3g}" if isinstance(v, (int, float)) else f"{'–':>10s}"
+        if "bytes_per_run_step" in n or "bytes_per_run_step" in b:  # a memory benchmark: bytes per run-step
+            mb, mn = b.get("bytes_per_run_step"), n.get("bytes_per_run_step")
+            change = f"{100 * (mn / mb - 1):+.0f}%" if mb and mn else "–"
+            print(f"{key + ' (bytes)':40s} {fmt(mb)} {fmt(mn)} {change:>8s}")
+            continue
         print(f"{key:40s} {fmt(rb)} {fmt(rn)} {change:>8s} {fmt(n.get('ours_us'))} {fmt(n.get('peer_us'))}")
     return 0
 
