@@ -248,6 +248,41 @@ def test_a_diverging_plant_from_toml_warns_and_still_writes_the_recording(tmp_pa
     assert "events/divergence" in recorded_entities(out)
 
 
+def test_a_coarse_sample_period_diverges_with_one_warning_per_run_and_exit_0(tmp_path, capsys):
+    """Te = 0.5 s: the RK4 plant under computed torque blows up. Decision: `fdd-ftc simulate` exits 0 (the
+    recording is written and is the output), warns on stderr once per run with its seed and diverged_at,
+    and logs the recorded run's divergence as an event."""
+    from fdd_ftc.cli import main
+    from fdd_ftc.recording import recorded_entities
+
+    toml = tmp_path / "te.toml"
+    toml.write_text('name = "te"\nhorizon = 20.0\nTe = 0.5\nseeds = [3, 7]\n')
+    r = simulate(Scenario.from_toml(toml), ComputedTorque())
+    assert r.diverged.all()
+    k = np.round(r.diverged_at / 0.5).astype(int)  # a sample time, before the horizon
+    np.testing.assert_array_equal(r.diverged_at, r.t[k])
+    for b in range(2):  # finite up to diverged_at, NaN after it
+        assert np.all(np.isfinite(r.x[b, : k[b]])) and not np.all(np.isfinite(r.x[b, k[b]]))
+        assert np.all(np.isnan(r.x[b, k[b] + 1 :]))
+    out = tmp_path / "te.rrd"
+    assert main(["simulate", str(toml), "--out", str(out), "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.strip() == str(out) and out.exists()
+    err = captured.err.strip().splitlines()
+    assert err == [f"fdd-ftc: warning: run {b} (seed {s}) diverged at t = {r.diverged_at[b]:g} s: state, estimate or "
+                   "torque not finite; later samples are NaN" for b, s in enumerate((3, 7))]
+    assert "events/divergence" in recorded_entities(out)
+
+
+def test_a_healthy_simulation_prints_no_warning(tmp_path, capsys):
+    from fdd_ftc.cli import main
+
+    toml = tmp_path / "ok.toml"
+    toml.write_text('name = "ok"\nhorizon = 0.2\nseeds = [0, 1]\n')
+    assert main(["simulate", str(toml), "--out", str(tmp_path / "ok.rrd"), "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_many_diverged_runs_give_one_summary_line(tmp_path, capsys):
     from fdd_ftc.cli import main
 
