@@ -18,6 +18,7 @@ def short_repr(value: object, limit: int = MAX_VALUE_CHARS) -> str:
         r.maxstring = r.maxother = limit
         r.maxlevel = 3
         text = r.repr(value)
+    text = " ".join(text.split())  # one line: a small array's repr spans several
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -26,14 +27,24 @@ class ConfigError(ValueError):
 
     The message always has the form ``<field> = <value>: <rule>`` so that a user can find the offending
     entry in a TOML file or a dataclass call without reading a traceback; the value is shortened
-    (:func:`short_repr`), so the message is one line whatever was passed.
+    (:func:`short_repr`), so the message is one line whatever was passed. ``source`` (e.g. the scenario
+    file) is put in front: ``example.toml: faults[0].magnitude = 1.2: ρ must be in [0, 1)``.
     """
 
-    def __init__(self, field: str, value: object, rule: str):
+    def __init__(self, field: str, value: object, rule: str, *, source: str | None = None):
         self.field = field
         self.value = value
         self.rule = rule
-        super().__init__(f"{field} = {short_repr(value)}: {rule}")
+        self.source = source
+        prefix = "" if source is None else f"{source}: "
+        super().__init__(f"{prefix}{field} = {short_repr(value)}: {rule}")
+
+    def __reduce__(self):  # picklable across worker processes, keyword included
+        return _rebuild, (self.field, self.value, self.rule, self.source)
+
+
+def _rebuild(field, value, rule, source):
+    return ConfigError(field, value, rule, source=source)
 
 
 class UnknownExperimentError(KeyError):

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 from .errors import ConfigError
+from .validate import real
 
 
 def _require(cond: bool, field: str, value: object, rule: str) -> None:
@@ -33,9 +33,8 @@ class ArmParams:
     g0: float = 9.81  # m/s^2
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            _require(isinstance(v, (int, float)) and math.isfinite(v), f"arm.{f.name}", v, "must be a finite number")
+        for f in fields(self):  # numbers stored as floats (numpy scalars accepted; a bool is no mass)
+            object.__setattr__(self, f.name, real(getattr(self, f.name), f"arm.{f.name}", "must be a finite number"))
         for name in ("m1", "m2", "l1", "l2"):
             _require(getattr(self, name) > 0, f"arm.{name}", getattr(self, name), "must be > 0")
         _require(0 < self.lc1 <= self.l1, "arm.lc1", self.lc1, f"must be in (0, l1 = {self.l1}]")

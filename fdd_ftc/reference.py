@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
+from .validate import real_vector
 
 
 @dataclass(frozen=True)
@@ -22,11 +22,9 @@ class Reference:
     offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        for name in ("amplitude", "omega", "phase", "offset"):
-            v = getattr(self, name)
-            if len(v) != 2 or not np.all(np.isfinite(v)):
-                raise ConfigError(f"reference.{name}", v, "must be two finite numbers, one per joint")
-            object.__setattr__(self, name, tuple(float(a) for a in v))
+        for name in ("amplitude", "omega", "phase", "offset"):  # lists, tuples or numpy arrays of two reals
+            v = real_vector(getattr(self, name), 2, f"reference.{name}", "must be two finite numbers, one per joint")
+            object.__setattr__(self, name, v)
 
     def sample(self, t):
         """``(θd, θ̇d, θ̈d)``: each (2,) for scalar ``t``, (N, 2) for an array ``t``."""

@@ -1,7 +1,17 @@
 """Scenarios as data: horizon, sample period, initial state, reference, faults, noise, disturbance, seeds.
 
 A scenario is a frozen dataclass validated on construction, built in Python or loaded from TOML
-(`Scenario.from_toml`). Every error names the field, the bad value and the allowed range.
+(`Scenario.from_toml`). Every error names the field, the bad value and the allowed range
+(`fdd_ftc.validate`); numbers may be Python or numpy scalars, lists may be numpy arrays, booleans and
+strings are never taken for numbers. Decisions on inputs SPEC leaves open:
+
+- ``horizon`` must be a whole number of samples ``Te`` (up to round-off, 1e-6 of a sample); it is never
+  rounded silently. One run must fit in memory (``n_steps`` samples) or the scenario is refused.
+- ``seeds``: a count ``n`` (-> ``0..n-1``, in Python as in TOML) or distinct integers >= 0; a float seed is
+  refused, never truncated.
+- faults on one actuator compound, ``1 − ρ = Π (1 − ρ_j)``; the compound ρ must stay < 1 at every time
+  (many faults of 0.99 reach 1.0 exactly in floating point: refused). A fault or noise change after the
+  horizon is allowed (a short run of a longer scenario) and simply never happens.
 
 TOML layout (all keys optional; defaults are the paper's set-up, SPEC §1 and §5)::
 
@@ -33,22 +43,27 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
+from . import validate
 from .errors import ConfigError
 from .params import ArmParams
 from .plant import INTEGRATORS, Plant
 from .reference import Reference
+from .validate import choice, integer, real, real_vector
 
 FAULT_KINDS = ("step", "interval", "ramp")
 PAPER_X0 = (0.5, 0.5, math.pi / 2, math.pi)  # Sec. III-B
+STEP_TOLERANCE = 1e-6  # horizon/Te may miss a whole number of samples by this much (round-off), no more
+MIN_BYTES_PER_RUN_STEP = 80  # what any run stores per sample: state (4), measurement, torque, applied torque (2 each)
 
 
-def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+def _put(obj, name: str, value) -> None:
+    """Store the validated, normalised value on a frozen dataclass."""
+    object.__setattr__(obj, name, value)
 
 
 def covariance_2x2(value, field_name: str, *, strict: bool = False) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -57,10 +72,7 @@ def covariance_2x2(value, field_name: str, *, strict: bool = False) -> tuple[tup
     ``strict`` demands positive definite (for a filter's assumed covariance); otherwise positive
     semi-definite is enough (a true noise may be switched off with 0).
     """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(field_name, value, "must be a number, a pair (diagonal) or a 2x2 matrix") from None
+    a = validate.numeric_array(value, field_name, "must be a number, a pair (diagonal) or a 2x2 matrix")
     if a.ndim == 0:
         a = a * np.eye(2)
     elif a.shape == (2,):
@@ -94,20 +106,17 @@ class Fault:
 
     def __post_init__(self) -> None:
         w = self.where
-        if self.actuator not in (1, 2) or isinstance(self.actuator, bool):
-            raise ConfigError(f"{w}.actuator", self.actuator, "must be 1 or 2")
-        if self.kind not in FAULT_KINDS:
-            raise ConfigError(f"{w}.kind", self.kind, f"must be one of {FAULT_KINDS}")
-        if not _finite(self.magnitude) or not 0.0 <= self.magnitude < 1.0:
-            raise ConfigError(f"{w}.magnitude", self.magnitude, "ρ must be in [0, 1)")
-        if not _finite(self.start) or self.start < 0:
-            raise ConfigError(f"{w}.start", self.start, "must be a finite time >= 0 s")
+        _put(self, "actuator", integer(self.actuator, f"{w}.actuator", "must be the integer 1 or 2", choices=(1, 2)))
+        _put(self, "kind", choice(self.kind, f"{w}.kind", FAULT_KINDS))
+        _put(self, "magnitude", real(self.magnitude, f"{w}.magnitude", "ρ must be in [0, 1)", low=0.0, high=1.0, high_open=True))
+        _put(self, "start", real(self.start, f"{w}.start", "must be a finite time >= 0 s", low=0.0))
         if self.kind == "step":
             if self.end is not None:
                 raise ConfigError(f"{w}.end", self.end, "a 'step' fault is permanent: give no end (use 'interval')")
         else:
-            if self.end is None or not _finite(self.end):
+            if self.end is None:
                 raise ConfigError(f"{w}.end", self.end, f"a '{self.kind}' fault needs a finite end time")
+            _put(self, "end", real(self.end, f"{w}.end", f"a '{self.kind}' fault needs a finite end time"))
             if self.end <= self.start:
                 raise ConfigError(f"{w}.end", self.end, f"must be after start = {self.start}")
 
@@ -135,8 +144,7 @@ class NoiseSegment:
     where: str = field(default="noise[?]", compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not _finite(self.start) or self.start < 0:
-            raise ConfigError(f"{self.where}.start", self.start, "must be a finite time >= 0 s")
+        object.__setattr__(self, "start", real(self.start, f"{self.where}.start", "must be a finite time >= 0 s", low=0.0))
         object.__setattr__(self, "Q", covariance_2x2(self.Q, f"{self.where}.Q"))
         object.__setattr__(self, "R", covariance_2x2(self.R, f"{self.where}.R"))
 
@@ -148,6 +156,9 @@ class NoiseSchedule:
     segments: tuple[NoiseSegment, ...] = (NoiseSegment(0.0),)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.segments, (list, tuple)) or not all(isinstance(s, NoiseSegment) for s in self.segments):
+            raise ConfigError("noise", self.segments, "must be a list of NoiseSegment, the first starting at 0")
+        object.__setattr__(self, "segments", tuple(self.segments))
         if not self.segments:
             raise ConfigError("noise", [], "needs at least one segment starting at 0")
         if self.segments[0].start != 0.0:
@@ -171,14 +182,6 @@ class NoiseSchedule:
         return np.array([s.R for s in self.segments])[self.segment_index(t)]
 
 
-def _vector(value, n: int, field_name: str) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != n:
-        raise ConfigError(field_name, value, f"must be a list of {n} finite numbers")
-    if not all(_finite(v) for v in value):
-        raise ConfigError(field_name, value, f"must be a list of {n} finite numbers")
-    return tuple(float(v) for v in value)
-
-
 @dataclass(frozen=True)
 class Scenario:
     """Everything a closed-loop run needs besides the blocks themselves."""
@@ -198,32 +201,77 @@ class Scenario:
     seeds: tuple[int, ...] = (0,)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ConfigError("name", self.name, "must be a non-empty string")
-        if not _finite(self.Te) or self.Te <= 0:
-            raise ConfigError("Te", self.Te, "sample period must be > 0 s")
-        if not _finite(self.horizon) or self.horizon < self.Te:
-            raise ConfigError("horizon", self.horizon, f"must be >= Te = {self.Te} s")
-        object.__setattr__(self, "x0", _vector(self.x0, 4, "x0"))
-        object.__setattr__(self, "x_hat0", _vector(self.x_hat0, 4, "x_hat0"))
-        if not _finite(self.disturbance) or self.disturbance < 0:
-            raise ConfigError("disturbance", self.disturbance, "dm must be >= 0")
-        if self.u_max is not None and (not _finite(self.u_max) or self.u_max <= 0):
-            raise ConfigError("u_max", self.u_max, "must be > 0 N m (or false for no saturation)")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError("integrator", self.integrator, f"must be one of {INTEGRATORS}")
-        seeds = tuple(self.seeds)
-        if not seeds or not all(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and s >= 0 for s in seeds):
-            raise ConfigError("seeds", self.seeds, "must be a non-empty list of integers >= 0 (or a count > 0)")
-        if len(set(seeds)) != len(seeds):
-            raise ConfigError("seeds", self.seeds, "must not repeat a seed")
-        object.__setattr__(self, "seeds", tuple(int(s) for s in seeds))
-        object.__setattr__(self, "faults", tuple(self.faults))
+        _put(self, "name", validate.text(self.name, "name"))
+        _put(self, "Te", real(self.Te, "Te", "sample period must be a number > 0 s", low=0.0, low_open=True))
+        _put(self, "horizon", real(self.horizon, "horizon", f"must be a number >= Te = {self.Te} s", low=self.Te))
+        self._check_samples()
+        _put(self, "x0", real_vector(self.x0, 4, "x0"))
+        _put(self, "x_hat0", real_vector(self.x_hat0, 4, "x_hat0"))
+        _put(self, "disturbance", real(self.disturbance, "disturbance", "dm must be a number >= 0", low=0.0))
+        if self.u_max is not None:
+            _put(self, "u_max", real(self.u_max, "u_max", "must be > 0 N m (or false for no saturation)", low=0.0, low_open=True))
+        _put(self, "integrator", choice(self.integrator, "integrator", INTEGRATORS))
+        _put(self, "seeds", validate.seeds(self.seeds, "seeds"))
+        for name, cls in (("reference", Reference), ("noise", NoiseSchedule), ("arm", ArmParams)):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(name, getattr(self, name), f"must be a {cls.__name__} object")
+        if isinstance(self.faults, (Fault, str, bytes, dict)) or not isinstance(self.faults, (list, tuple)):
+            raise ConfigError("faults", self.faults, "must be a tuple of Fault (several allowed, also on one actuator)")
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, Fault):
+                raise ConfigError(f"faults[{i}]", f, "must be a Fault")
+        _put(self, "faults", tuple(self.faults))
+        self._check_compound_fault()
+
+    def _check_samples(self) -> None:
+        """horizon = n Te for a whole n (up to round-off; never rounded silently), and one run fits in memory."""
+        ratio = self.horizon / self.Te
+        if not math.isfinite(ratio):
+            raise ConfigError("horizon", self.horizon, f"horizon/Te is not a finite number of samples (Te = {self.Te} s)")
+        n = round(ratio)
+        validate.require_memory(
+            float(n + 1) * MIN_BYTES_PER_RUN_STEP, "horizon", self.horizon,
+            f"one run of horizon/Te = {n:.3g} samples (Te = {self.Te:g} s)", hint="use a shorter horizon or a larger Te",
+        )
+        if abs(ratio - n) > STEP_TOLERANCE:
+            below, above = math.floor(ratio) * self.Te, math.ceil(ratio) * self.Te
+            raise ConfigError(
+                "horizon", self.horizon,
+                f"must be a whole number of samples Te = {self.Te:g} s (horizon/Te = {ratio:.6g}); e.g. {below:.10g} or {above:.10g}",
+            )
+
+    def _check_compound_fault(self) -> None:
+        """The compound ρ of each actuator stays < 1 at all times (the arm keeps some authority, Eq. 16).
+
+        Between breakpoints every factor ``1 − ρ_j(t)`` is constant or falls linearly, so the compound ρ is
+        largest at a start/end time or just before an end (an interval fault's ``[start, end)``): checking
+        those times with `rho` itself (same arithmetic as the plant sees) covers every time.
+        """
+        if not self.faults:
+            return
+        ends = np.array([f.end for f in self.faults if f.end is not None], dtype=float)
+        t = np.concatenate([[f.start for f in self.faults], ends, np.nextafter(ends, -np.inf)])
+        rho = self.rho(t)
+        for j in range(2):
+            if rho[:, j].max() >= 1.0:
+                on = [f.magnitude for f in self.faults if f.actuator == j + 1]
+                k = int(np.argmax(rho[:, j]))
+                raise ConfigError(
+                    f"faults on actuator {j + 1}", on,
+                    f"{len(on)} faults compound to ρ = 1 − Π(1 − ρ_j) = {rho[k, j]:.17g} at t = {t[k]:g} s; it must stay < 1",
+                )
 
     # -- derived quantities -------------------------------------------------------------------------
     @property
     def n_steps(self) -> int:
-        return int(round(self.horizon / self.Te))
+        return int(round(self.horizon / self.Te))  # a whole number up to round-off (checked on construction)
+
+    def require_memory(self, runs: int, bytes_per_run_step: float, what: str = "this simulation") -> None:
+        """Refuse (ConfigError on ``seeds``) ``runs`` runs of ``bytes_per_run_step`` per sample that would not fit."""
+        validate.require_memory(
+            float(runs) * (self.n_steps + 1) * bytes_per_run_step, "seeds", runs,
+            f"{what} ({runs} runs x {self.n_steps + 1} samples)",
+        )
 
     def times(self) -> np.ndarray:
         """Sample times ``t_k = k Te``, k = 0..n_steps."""
@@ -242,11 +290,17 @@ class Scenario:
 
     def with_(self, **changes) -> "Scenario":
         """A copy with some fields changed (validated again)."""
+        allowed = {f.name for f in fields(self)}
+        for key in changes:
+            if key not in allowed:
+                raise ConfigError(key, changes[key], f"unknown scenario field; allowed: {', '.join(sorted(allowed))}")
         return replace(self, **changes)
 
     # -- (de)serialisation ------------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: dict) -> "Scenario":
+        if not isinstance(data, dict):
+            raise ConfigError("scenario", data, "must be a table (a dict of scenario fields)")
         data = dict(data)
         allowed = {f.name for f in fields(cls)}
         for key in data:
@@ -259,18 +313,11 @@ class Scenario:
         if "u_max" in data:
             kw["u_max"] = None if data["u_max"] is False else data["u_max"]
         if "seeds" in data:
-            s = data["seeds"]
-            if isinstance(s, int) and not isinstance(s, bool):
-                if s <= 0:
-                    raise ConfigError("seeds", s, "a seed count must be > 0")
-                s = range(s)
-            elif not isinstance(s, (list, tuple)):
-                raise ConfigError("seeds", s, "must be a list of integers >= 0 or a count > 0")
-            kw["seeds"] = tuple(s)
+            kw["seeds"] = data["seeds"]  # a count or a list: Scenario validates both
         if "arm" in data:
             kw["arm"] = _build(ArmParams, data["arm"], "arm")
         if "reference" in data:
-            kw["reference"] = _build(Reference, data["reference"], "reference", tuple_fields=True)
+            kw["reference"] = _build(Reference, data["reference"], "reference")
         if "faults" in data:
             kw["faults"] = tuple(
                 _build(Fault, f, f"faults[{i}]", extra={"where": f"faults[{i}]"}) for i, f in enumerate(_list(data["faults"], "faults"))
@@ -286,14 +333,18 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
-        path = Path(path)
+        """Load a TOML scenario (UTF-8, a byte-order mark allowed); errors name the file and the entry."""
+        text = validate.read_text_file(path, "scenario file")
         try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError("scenario file", str(path), "does not exist") from None
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario file", str(path), f"is not valid TOML ({exc})") from None
-        return cls.from_dict(data)
+        except RecursionError:
+            raise ConfigError("scenario file", str(path), "is not valid TOML (nested too deeply)") from None
+        try:
+            return cls.from_dict(data)
+        except ConfigError as exc:
+            raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
 
     def to_dict(self) -> dict:
         """Plain-data form (TOML/JSON friendly) of this scenario; ``from_dict`` inverts it."""
@@ -324,15 +375,14 @@ def _list(value, name: str) -> list:
     return list(value)
 
 
-def _build(cls, data, name: str, *, extra: dict | None = None, tuple_fields: bool = False):
+def _build(cls, data, name: str, *, extra: dict | None = None):
     if not isinstance(data, dict):
         raise ConfigError(name, data, "must be a table")
     allowed = {f.name for f in fields(cls)} - {"where"}
     for key in data:
         if key not in allowed:
             raise ConfigError(f"{name}.{key}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")
-    kw = {k: (tuple(v) if tuple_fields and isinstance(v, list) else v) for k, v in data.items()}
-    try:
-        return cls(**kw, **(extra or {}))
-    except TypeError as exc:  # a missing required field
-        raise ConfigError(name, data, f"is incomplete ({exc})") from None
+    missing = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING and f.name not in data]
+    if missing:
+        raise ConfigError(name, data, f"missing required field(s): {', '.join(missing)}")
+    return cls(**data, **(extra or {}))

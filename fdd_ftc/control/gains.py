@@ -19,6 +19,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ConfigError
+from ..validate import choice, numeric_array
 
 NTSC_VARIANTS = ("derived", "printed")
 RHO_MAX_DEFAULT = 0.95  # D16
@@ -26,10 +27,7 @@ RHO_MAX_DEFAULT = 0.95  # D16
 
 def _as_gain(prefix: str, name: str, value) -> np.ndarray:
     """Convert to a read-only float array of shape (), (2,) or (B, 2)."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{prefix}.{name}", value, "must be a number or an array of numbers") from None
+    arr = numeric_array(value, f"{prefix}.{name}")  # bools, strings ("5") and complex refused, not converted
     if not (arr.ndim == 0 or (arr.ndim in (1, 2) and arr.shape[-1] == 2 and arr.size > 0)):
         raise ConfigError(
             f"{prefix}.{name}", value, f"shape {arr.shape} not allowed: use a scalar, (2,) per joint or (B, 2) per run"
@@ -132,8 +130,7 @@ class NTSCGains(_Gains):
                            ("eps", "ε must be > 0 (D14)"), ("phi", "φ must be > 0 (D15)")):
             _check(pre, name, arrs[name], arrs[name] <= 0, rule)
         _check(pre, "dm", arrs["dm"], arrs["dm"] < 0, "dm must be >= 0 (D15)")
-        if self.variant not in NTSC_VARIANTS:
-            raise ConfigError(f"{pre}.variant", self.variant, f"must be one of {NTSC_VARIANTS}")
+        choice(self.variant, f"{pre}.variant", NTSC_VARIANTS)
         _ = self.batch  # per-run shapes must agree
         # derived constants used every sample (not fields)
         ratio = arrs["p"] / arrs["q"]
