@@ -1,31 +1,88 @@
-"""``fdd-ftc``: list, reproduce and simulate.
+"""``fdd-ftc``: list, reproduce and simulate (also ``python -m fdd_ftc``).
 
     fdd-ftc list
-    fdd-ftc reproduce e1|...|all [--profile quick|paper] [--seeds N] [--seed S] [--out DIR] [--jobs N]
+    fdd-ftc readings
+    fdd-ftc reproduce ID [ID ...] | all [--profile quick|paper] [--seeds N] [--seed S] [--out DIR] [--jobs N]
+                      [--reading AXIS=OPTION,...] [--gains FILE]
     fdd-ftc simulate SCENARIO.toml --out FILE.rrd [--seeds N]
+    fdd-ftc --version
 
-Bad input (unknown experiment, invalid scenario, unreadable file) gives one line on stderr and exit code 2.
+Conventions:
+
+- every bad input (unknown experiment, invalid scenario, unreadable file, unusable ``--out``, a size that
+  would not fit in memory) is refused before any work, with one line on stderr, and exit code 2;
+- a failure of the machine (out of memory, a disk that fills up) is one line on stderr and exit code 1;
+- Ctrl-C (SIGINT) or SIGTERM at any moment: one line on stderr and exit code 130 (SIGTERM is handled like
+  SIGINT, as the brief asks, rather than the shell's 143); finished files are complete (atomic writes),
+  nothing partial is left in place, and temporary files of killed runs are removed by the next run;
+- ``reproduce`` runs several experiments in the registry's run order and ends with a summary on stderr
+  (claims reproduced / not reproduced / not judged per experiment, runs diverged, where the files are);
+  the files written are listed on stdout, one a line.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
 from .errors import ConfigError, UnknownExperimentError
 
+EXIT_FAILURE = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's code for Ctrl-C
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a tool killed by a closed pipe reports
+_SIGNALS = ("SIGINT", "SIGTERM")
+
+
+class _UsageError(Exception):
+    pass
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM, raised in the main thread so that every ``finally`` and context manager runs."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signame = signal.Signals(signum).name
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+_reported = False  # the one line about an interrupt has been printed
+
+
+def _interrupt_line(signame: str) -> str:
+    return f"fdd-ftc: interrupted ({signame}); finished files are complete, nothing partial was left in place\n"
+
+
+def _exit_quietly(signum, frame):
+    """A signal while shutting down (after the work, or after the first interrupt): no traceback, exit 130."""
+    if not _reported:
+        os.write(2, _interrupt_line(signal.Signals(signum).name).encode())
+    os._exit(EXIT_INTERRUPTED)
+
+
+def _install(handler) -> dict:
+    """Set ``handler`` for SIGINT and SIGTERM (main thread only); return the previous handlers."""
+    previous = {}
+    for name in _SIGNALS:
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            try:
+                previous[sig] = signal.signal(sig, handler)
+            except ValueError:  # not the main thread: leave the handlers alone
+                pass
+    return previous
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2 (argparse's own convention, without the usage dump)
         raise _UsageError(message)
-
-
-class _UsageError(Exception):
-    pass
 
 
 def _positive_int(text: str) -> int:
@@ -49,13 +106,16 @@ def _non_negative_int(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="fdd-ftc", description="Reproduce the active FTC paper's experiments.")
+    p.add_argument("--version", action="version", version=f"fdd-ftc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the experiments, one a line, id first")
     sub.add_parser("readings", help="list the readings of the paper's ambiguities: axes and options")
 
     r = sub.add_parser("reproduce", help="run experiments and write tables, claims and recordings")
-    r.add_argument("experiment", help="an experiment id (see `fdd-ftc list`) or 'all'")
+    r.add_argument("experiment", nargs="+", help="experiment ids (see `fdd-ftc list`) or 'all'; run in the registry's order")
     r.add_argument("--profile", choices=("quick", "paper"), default="paper", help="quick: short runs; paper: the paper's settings")
     r.add_argument("--seeds", type=_positive_int, default=None, help="number of Monte Carlo seeds/runs (default: the profile's)")
     r.add_argument("--seed", type=_non_negative_int, default=0, help="first seed (default 0)")
@@ -102,6 +162,74 @@ def _cmd_readings() -> int:
     return 0
 
 
+def selected_ids(requested: list[str]) -> list[str]:
+    """The requested experiment ids (``all`` = every one), each once, in the registry's run order.
+
+    Every id is checked before anything runs, so a typo in the last id does not cost the first runs.
+    """
+    from .experiments import get_experiment
+    from .experiments.registry import run_order
+
+    if "all" in requested:
+        return [e.id for e in run_order()]
+    wanted = {get_experiment(eid).id for eid in requested}  # UnknownExperimentError names the bad id
+    return [e.id for e in run_order() if e.id in wanted]
+
+
+# -- the end-of-run summary ------------------------------------------------------------------------------
+VERDICTS = ("reproduced", "not reproduced", "not judged")
+
+
+def claim_verdict(claim) -> str:
+    """One of :data:`VERDICTS` for a claim (the one place the CLI reads a verdict).
+
+    Reads ``claim.verdict`` (a string such as ``"REPRODUCED"``, or an enum whose name or value is one);
+    anything but reproduced / not reproduced counts as not judged.
+    """
+    v = getattr(claim, "verdict", None)
+    v = getattr(v, "value", getattr(v, "name", v)) if not isinstance(v, str) else v
+    text = str(v).strip().lower().replace("_", " ")
+    return text if text in VERDICTS[:2] else "not judged"
+
+
+def diverged_runs(result) -> int | None:
+    """Runs of an experiment that diverged, or None when the result does not report it.
+
+    Reads ``result.diverged`` (a count, or a mapping of counts per case); the one place to adapt.
+    """
+    d = getattr(result, "diverged", None)
+    if d is None:
+        return None
+    if isinstance(d, dict):
+        return int(sum(int(v) for v in d.values()))
+    return int(d)
+
+
+def summary_lines(rows: list[tuple[str, object, list[Path], float]], out_dir: Path) -> list[str]:
+    """The summary for ``rows`` of ``(experiment id, ExperimentResult, files written, seconds)``."""
+    lines = [f"fdd-ftc: summary ({len(rows)} experiment{'s' if len(rows) != 1 else ''})"]
+    total = dict.fromkeys(VERDICTS, 0)
+    total_diverged, unknown = 0, False
+    for eid, result, written, seconds in rows:
+        counts = dict.fromkeys(VERDICTS, 0)
+        for c in result.claims:
+            counts[claim_verdict(c)] += 1
+        for k in VERDICTS:
+            total[k] += counts[k]
+        d = diverged_runs(result)
+        unknown |= d is None
+        total_diverged += d or 0
+        claims = ", ".join(f"{counts[k]} {k}" for k in VERDICTS) if result.claims else "no claims"
+        lines.append(f"  {eid}: {claims}; runs diverged: {'not reported' if d is None else d}; "
+                     f"{len(written)} files; {seconds:.1f} s")
+    lines.append("  total: " + ", ".join(f"{total[k]} {k}" for k in VERDICTS)
+                 + f"; runs diverged: {total_diverged}{' (some experiments do not report it)' if unknown else ''}")
+    where = ", ".join(str(out_dir / p) for p in ("tables", "claims.md", "rrd") if (out_dir / p).exists())
+    lines.append(f"  files: {where or out_dir}")
+    return lines
+
+
+# -- commands ---------------------------------------------------------------------------------------------
 def _cmd_list() -> int:
     from .experiments import all_experiments
 
@@ -110,31 +238,46 @@ def _cmd_list() -> int:
     return 0
 
 
-def _cmd_reproduce(args) -> int:
-    from .experiments import RunContext, get_experiment, run_experiment
-    from .experiments.registry import run_order
-    from .reports import check_output_folder, record_timing
+def _remove_stale_temps(out_dir: Path) -> None:
+    """Temporary files that killed runs left in the output folder and its sub-folders (one level)."""
+    from .atomic import remove_stale_temps
 
-    ids = [e.id for e in run_order()] if args.experiment == "all" else [get_experiment(args.experiment).id]
+    if out_dir.is_dir():
+        for folder in [out_dir, *(p for p in out_dir.iterdir() if p.is_dir())]:
+            remove_stale_temps(folder)
+
+
+def _cmd_reproduce(args) -> int:
+    from .experiments import RunContext, run_experiment
+    from .reports import check_output_folder, record_timing
+    from .validate import BYTES_PER_SEED, output_folder, require_memory
+
+    ids = selected_ids(args.experiment)
+    out_dir = output_folder(default_out(args.profile, args.out, args.reading), "--out")
+    if args.seeds is not None:  # the seed list itself; each simulation checks its own arrays
+        require_memory(args.seeds * BYTES_PER_SEED, "--seeds", args.seeds, "the seed list", hint="use fewer seeds")
     ctx = RunContext(
-        profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out, args.reading),
-        jobs=args.jobs,
+        profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
     )
-    if args.experiment == "all" and not ctx.reading.literal:
+    if "all" in args.experiment and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
     check_output_folder(ctx.out_dir)  # files a run reads back are validated before anything starts
     if ctx.gains is not None:
         from .experiments.common import load_tuned_gains
 
         load_tuned_gains(ctx.gains)
+    _remove_stale_temps(out_dir)
+    rows = []
     for eid in ids:
         print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
-        _, written, elapsed = run_experiment(eid, ctx)
+        result, written, elapsed = run_experiment(eid, ctx)
         record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
         print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
         for path in written:
-            print(path)
+            print(path, flush=True)
+        rows.append((eid, result, written, elapsed))
+    print("\n".join(summary_lines(rows, out_dir)), file=sys.stderr, flush=True)
     return 0
 
 
@@ -142,37 +285,77 @@ def _cmd_simulate(args) -> int:
     from .control import ComputedTorque
     from .loop import simulate
     from .recording import Recording
+    from .reports import describe_seeds
     from .scenario import Scenario
     from .sim_views import log_simulation, simulation_blueprint
+    from .validate import output_file
 
+    out = output_file(args.out, "--out", suffix=".rrd")
     scenario = Scenario.from_toml(args.scenario)
-    seeds = scenario.seeds if args.seeds is None else scenario.seeds[: args.seeds]
+    seeds = scenario.seeds
+    if args.seeds is not None:
+        if args.seeds > len(seeds):  # never run fewer seeds than asked for without a word
+            raise ConfigError("--seeds", args.seeds, f"the scenario lists {len(seeds)} seeds ({describe_seeds(seeds)}); "
+                                                     f"ask for at most {len(seeds)}, or list more seeds in the file")
+        seeds = seeds[: args.seeds]
     result = simulate(scenario, ComputedTorque(scenario.arm), seeds=seeds, progress=not args.no_progress)
-    with Recording(args.out, f"simulate-{scenario.name}", seed=seeds[0]) as rec:
+    with Recording(out, f"simulate-{scenario.name}", seed=seeds[0]) as rec:
         log_simulation(rec, result, "computed_torque", run=0)
         rec.blueprint(simulation_blueprint("computed_torque"))
-    print(args.out)
+    print(out)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code.
+
+    SIGTERM is turned into :class:`Interrupted` (a KeyboardInterrupt) for the call, then restored.
+    """
     os.environ.setdefault("RERUN_ANALYTICS", "0")  # no network at run time
+    previous = _install(_raise_interrupted)
     try:
-        args = build_parser().parse_args(argv)
-        if args.command == "list":
-            return _cmd_list()
-        if args.command == "readings":
-            return _cmd_readings()
-        if args.command == "reproduce":
-            return _cmd_reproduce(args)
-        return _cmd_simulate(args)
-    except (_UsageError, ConfigError, UnknownExperimentError) as exc:
-        print(f"fdd-ftc: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("fdd-ftc: interrupted; no partial table or recording was left in place", file=sys.stderr)
-        return 130
+        try:
+            args = build_parser().parse_args(argv)
+            if args.command == "list":
+                return _cmd_list()
+            if args.command == "readings":
+                return _cmd_readings()
+            if args.command == "reproduce":
+                return _cmd_reproduce(args)
+            return _cmd_simulate(args)
+        except (_UsageError, ConfigError, UnknownExperimentError) as exc:
+            print(f"fdd-ftc: error: {exc}", file=sys.stderr, flush=True)
+            return EXIT_USAGE
+        except BrokenPipeError:  # `fdd-ftc list | head -1`: the reader left; stop quietly as other tools do
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # the final flush at exit must not fail again
+            return EXIT_BROKEN_PIPE
+        except MemoryError:
+            print("fdd-ftc: error: out of memory; use fewer seeds or a shorter horizon", file=sys.stderr, flush=True)
+            return EXIT_FAILURE
+        except OSError as exc:  # raised while writing or reading, after the inputs were checked (a full disk)
+            where = f" {exc.filename}" if exc.filename else ""
+            print(f"fdd-ftc: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr, flush=True)
+            return EXIT_FAILURE
+    except KeyboardInterrupt as exc:  # also raised inside an except clause above
+        global _reported
+        _install(_exit_quietly)
+        sys.stderr.write(_interrupt_line(getattr(exc, "signame", "SIGINT")))
+        sys.stderr.flush()
+        _reported = True
+        return EXIT_INTERRUPTED
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def run() -> None:
+    """The ``fdd-ftc`` command: :func:`main`, then exit; a signal during interpreter shutdown exits quietly."""
+    _install(_raise_interrupted)  # before anything heavy is imported
+    code = main()
+    _install(_exit_quietly)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()
