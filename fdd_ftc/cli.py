@@ -192,24 +192,37 @@ def claim_verdict(claim) -> str:
     return text if text in VERDICTS[:2] else "not judged"
 
 
-def diverged_runs(result) -> int | None:
-    """Runs of an experiment that diverged, or None when the result does not report it.
+def diverged_runs(result) -> tuple[int, int] | None:
+    """``(most diverged runs in one table row, rows with diverged runs)``, or None when no table reports it.
 
-    Reads ``result.diverged`` (a count, or a mapping of counts per case); the one place to adapt.
+    Experiments report divergence per table row (column :data:`fdd_ftc.reports.DIVERGED_COL`, one row per
+    case, joint and metric), not per experiment; rows of one case count the same runs again, so the summary
+    gives the largest row count (a lower bound on the runs that diverged) and how many rows have any.
     """
-    d = getattr(result, "diverged", None)
+    from .reports import DIVERGED_COL
+
+    worst, rows, reported = 0, 0, False
+    for table in getattr(result, "tables", ()):
+        frame = table.frame.reset_index() if DIVERGED_COL not in table.frame.columns else table.frame
+        if DIVERGED_COL not in frame.columns:
+            continue
+        reported = True
+        counts = [int(c) for c in frame[DIVERGED_COL].tolist() if c == c and c > 0]  # c == c: not NaN
+        worst, rows = max([worst, *counts]), rows + len(counts)
+    return (worst, rows) if reported else None
+
+
+def _diverged_text(d: tuple[int, int] | None) -> str:
     if d is None:
-        return None
-    if isinstance(d, dict):
-        return int(sum(int(v) for v in d.values()))
-    return int(d)
+        return "not reported"
+    return "0" if d[1] == 0 else f"up to {d[0]} (in {d[1]} table row{'s' if d[1] != 1 else ''})"
 
 
 def summary_lines(rows: list[tuple[str, object, list[Path], float]], out_dir: Path) -> list[str]:
     """The summary for ``rows`` of ``(experiment id, ExperimentResult, files written, seconds)``."""
     lines = [f"fdd-ftc: summary ({len(rows)} experiment{'s' if len(rows) != 1 else ''})"]
     total = dict.fromkeys(VERDICTS, 0)
-    total_diverged, unknown = 0, False
+    diverging = []
     for eid, result, written, seconds in rows:
         counts = dict.fromkeys(VERDICTS, 0)
         for c in result.claims:
@@ -217,13 +230,12 @@ def summary_lines(rows: list[tuple[str, object, list[Path], float]], out_dir: Pa
         for k in VERDICTS:
             total[k] += counts[k]
         d = diverged_runs(result)
-        unknown |= d is None
-        total_diverged += d or 0
-        claims = ", ".join(f"{counts[k]} {k}" for k in VERDICTS) if result.claims else "no claims"
-        lines.append(f"  {eid}: {claims}; runs diverged: {'not reported' if d is None else d}; "
-                     f"{len(written)} files; {seconds:.1f} s")
-    lines.append("  total: " + ", ".join(f"{total[k]} {k}" for k in VERDICTS)
-                 + f"; runs diverged: {total_diverged}{' (some experiments do not report it)' if unknown else ''}")
+        if d is not None and d[1]:
+            diverging.append(eid)
+        claims = "claims " + ", ".join(f"{counts[k]} {k}" for k in VERDICTS) if result.claims else "no claims"
+        lines.append(f"  {eid}: {claims}; runs diverged: {_diverged_text(d)}; {len(written)} files; {seconds:.1f} s")
+    lines.append("  total: claims " + ", ".join(f"{total[k]} {k}" for k in VERDICTS)
+                 + f"; experiments with diverged runs: {', '.join(diverging) if diverging else 'none'}")
     where = ", ".join(str(out_dir / p) for p in ("tables", "claims.md", "rrd") if (out_dir / p).exists())
     lines.append(f"  files: {where or out_dir}")
     return lines
@@ -278,6 +290,10 @@ def _cmd_reproduce(args) -> int:
             print(path, flush=True)
         rows.append((eid, result, written, elapsed))
     print("\n".join(summary_lines(rows, out_dir)), file=sys.stderr, flush=True)
+    diverging = [eid for eid, result, _, _ in rows if (diverged_runs(result) or (0, 0))[1]]
+    if diverging:  # issue 9: a diverged run never passes silently
+        print(f"fdd-ftc: warning: runs diverged in {', '.join(diverging)}; their rows show 'diverged (first at t = ...)' "
+              "and claims on them are NOT JUDGED", file=sys.stderr, flush=True)
     return 0
 
 
