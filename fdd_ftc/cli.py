@@ -176,6 +176,14 @@ def selected_ids(requested: list[str]) -> list[str]:
     return [e.id for e in run_order() if e.id in wanted]
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS tells it, else the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 # -- the end-of-run summary ------------------------------------------------------------------------------
 VERDICTS = ("reproduced", "not reproduced", "not judged")
 
@@ -265,6 +273,11 @@ def _cmd_reproduce(args) -> int:
     from .validate import BYTES_PER_SEED, output_folder, require_memory
 
     ids = selected_ids(args.experiment)
+    cores = available_cores()
+    if args.jobs > cores:  # issue 9: more workers than cores only costs memory (12 on 2 cores took 3.6 GB)
+        print(f"fdd-ftc: warning: --jobs {args.jobs} capped at the {cores} cores available (results do not depend on it)",
+              file=sys.stderr, flush=True)
+        args.jobs = cores
     out_dir = output_folder(default_out(args.profile, args.out, args.reading), "--out")
     if args.seeds is not None:  # the seed list itself; each simulation checks its own arrays
         require_memory(args.seeds * BYTES_PER_SEED, "--seeds", args.seeds, "the seed list", hint="use fewer seeds")

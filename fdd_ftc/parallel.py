@@ -6,11 +6,20 @@ tuples, :func:`map_chunks` for a batch cut into ``jobs`` contiguous chunks (e.g.
 chunk one vectorised batch). Each task or seed owns its random stream, so results do not depend on ``jobs``
 (tests check this). Workers are spawned, not forked: they start clean (no inherited threads or open
 recordings); ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one).
+
+Interrupts (issue 9): Ctrl-C reaches every process of the terminal's process group, workers included. Only
+the parent reacts (``fdd_ftc.cli``: one line, exit 130): workers are started with SIGINT and SIGTERM blocked
+(the mask is inherited through fork+exec, so a Ctrl-C while a worker imports numpy stays pending), and
+their initializer ignores SIGINT before unblocking (a pending Ctrl-C is then discarded, SIGTERM keeps its
+default action). When the parent stops waiting (an interrupt or an error), it cancels the queued tasks and
+terminates its workers at once instead of waiting for the running ones.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from typing import Callable, Iterable, Iterator, Sequence, TypeVar
@@ -20,6 +29,39 @@ import numpy as np
 from .errors import ConfigError
 
 T = TypeVar("T")
+_STOP_SIGNALS = {getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n)}
+
+
+@contextlib.contextmanager
+def _stop_signals_blocked():
+    """SIGINT/SIGTERM held back in this thread (and in the processes it starts) for the block; delivered after."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _worker_init() -> None:
+    """A worker ignores Ctrl-C (the parent handles it and terminates the workers); see the module docstring."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued tasks and terminate the workers now (``shutdown`` alone waits for running tasks).
+    ``_processes`` is CPython's map of the pool's workers: there is no public way before Python 3.14."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=10)
 
 
 def split(items: Sequence, parts: int) -> list[list]:
@@ -37,8 +79,17 @@ def map_items(fn: Callable[..., T], items: Iterable, jobs: int = 1) -> Iterator[
     if jobs == 1 or len(items) <= 1:
         yield from map(fn, items)
         return
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=mp.get_context("spawn")) as pool:
-        yield from pool.map(fn, items, chunksize=1)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=mp.get_context("spawn"),
+                               initializer=_worker_init)
+    try:
+        with _stop_signals_blocked():  # map submits every item now, which starts every worker
+            results = pool.map(fn, items, chunksize=1)
+        yield from results
+    except BaseException:  # an interrupt, a failed task, or the consumer closing the generator early
+        _stop_workers(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _call(fn, args: tuple):

@@ -111,3 +111,14 @@ def test_diverged_runs_reads_the_table_column_only():
     frame = pd.DataFrame({DIVERGED_COL: [0, 5, np.nan, 1]})
     result = registry.ExperimentResult(tables=[Table("t", "t", frame), Table("u", "u", pd.DataFrame({DIVERGED_COL: [2]}))])
     assert cli.diverged_runs(result) == (5, 3)
+
+
+def test_jobs_beyond_the_cores_are_capped_with_a_warning(tmp_path, capsys):
+    cores = cli.available_cores()
+    code = cli.main(["reproduce", "e0", "--profile", "quick", "--seeds", "1", "--jobs", str(cores + 7),
+                     "--out", str(tmp_path), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert f"fdd-ftc: warning: --jobs {cores + 7} capped at the {cores} cores available" in err.splitlines()[0]
+    timing = (tmp_path / "timings").glob("*.json")
+    assert any(f'"jobs": {cores}' in p.read_text() for p in timing)  # the run used the capped count
