@@ -41,7 +41,9 @@ TOML layout (all keys optional; defaults are the paper's set-up, SPEC §1 and §
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import tomllib
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -293,7 +295,7 @@ class Scenario:
         allowed = {f.name for f in fields(self)}
         for key in changes:
             if key not in allowed:
-                raise ConfigError(key, changes[key], f"unknown scenario field; allowed: {', '.join(sorted(allowed))}")
+                raise ConfigError(_key(key), changes[key], f"unknown scenario field; allowed: {', '.join(sorted(allowed))}")
         return replace(self, **changes)
 
     # -- (de)serialisation ------------------------------------------------------------------------------
@@ -305,7 +307,7 @@ class Scenario:
         allowed = {f.name for f in fields(cls)}
         for key in data:
             if key not in allowed:
-                raise ConfigError(key, data[key], f"unknown scenario field; allowed: {', '.join(sorted(allowed))}")
+                raise ConfigError(_key(key), data[key], f"unknown scenario field; allowed: {', '.join(sorted(allowed))}")
         kw: dict = {}
         for key in ("name", "horizon", "Te", "x0", "x_hat0", "disturbance", "integrator"):
             if key in data:
@@ -375,13 +377,25 @@ def _list(value, name: str) -> list:
     return list(value)
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,40}")
+
+
+def _key(key) -> str:
+    """An unknown key as the message shows it: bare if TOML would write it bare, else quoted and shortened
+    (``""``, a key with spaces or a newline stays one readable line)."""
+    if isinstance(key, str) and _BARE_KEY.fullmatch(key):
+        return key
+    text = json.dumps(str(key), ensure_ascii=True)
+    return text if len(text) <= 42 else text[:38] + '..."'
+
+
 def _build(cls, data, name: str, *, extra: dict | None = None):
     if not isinstance(data, dict):
         raise ConfigError(name, data, "must be a table")
     allowed = {f.name for f in fields(cls)} - {"where"}
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{name}.{key}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")
+            raise ConfigError(f"{name}.{_key(key)}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")
     missing = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING and f.name not in data]
     if missing:
         raise ConfigError(name, data, f"missing required field(s): {', '.join(missing)}")
