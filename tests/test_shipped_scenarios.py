@@ -1,0 +1,93 @@
+"""The scenarios shipped under reproduce/scenarios/ load, simulate (whole horizon) and do what their comments say."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdd_ftc.cli import main
+from fdd_ftc.control import ComputedTorque
+from fdd_ftc.loop import simulate
+from fdd_ftc.recording import recorded_entities
+from fdd_ftc.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = sorted((ROOT / "reproduce/scenarios").glob("*.toml"))
+NEW = ("near_total_loss", "simultaneous_faults", "fault_during_noise_change")
+
+
+def load(name: str) -> Scenario:
+    return Scenario.from_toml(ROOT / f"reproduce/scenarios/{name}.toml")
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """One seed of each new scenario over its whole horizon (computed torque on the true state, as `simulate`)."""
+    out = {}
+    for name in NEW:
+        sc = load(name)
+        out[name] = simulate(sc, ComputedTorque(sc.arm), seeds=sc.seeds[:1])
+    return out
+
+
+def test_every_shipped_scenario_loads_and_round_trips():
+    assert {p.stem for p in SHIPPED} >= {"example", *NEW}
+    for path in SHIPPED:
+        sc = Scenario.from_toml(path)
+        assert sc.name == path.stem
+        assert Scenario.from_dict(sc.to_dict()) == sc
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_each_new_scenario_simulates_its_whole_horizon_finitely(runs, name):
+    sc, res = load(name), runs[name]
+    assert res.x.shape == (1, sc.n_steps + 1, 4) and res.t[-1] == pytest.approx(sc.horizon)
+    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u))
+    np.testing.assert_array_equal(res.rho, sc.rho(res.t))  # the plant saw the scenario's fault schedule
+
+
+def _index(sc: Scenario, t: float) -> int:
+    return int(round(t / sc.Te))
+
+
+def test_near_total_loss_keeps_five_percent_of_actuator_1(runs):
+    sc, res = load("near_total_loss"), runs["near_total_loss"]
+    k = _index(sc, 5.0)
+    np.testing.assert_array_equal(res.rho[:k, 0], 0.0)
+    np.testing.assert_array_equal(res.rho[k:, 0], 0.95)
+    np.testing.assert_array_equal(res.rho[:, 1], 0.0)
+    e = res.x[0, :, 0] - res.theta_d[:, 0]
+    before, after = np.sqrt(np.mean(e[1000:k] ** 2)), np.sqrt(np.mean(e[k + 1000:] ** 2))
+    assert after > 10 * before  # 5 % of the torque cannot hold the reference: the loss is felt
+
+
+def test_simultaneous_faults_start_on_the_same_sample(runs):
+    sc, res = load("simultaneous_faults"), runs["simultaneous_faults"]
+    first = [int(np.argmax(res.rho[:, j] > 0)) for j in range(2)]
+    assert first[0] == first[1] == _index(sc, 8.0)
+    assert res.rho[_index(sc, 14.0) - 1, 1] == 0.6 and res.rho[_index(sc, 14.0), 1] == 0.0
+    assert res.rho[-1, 0] == 0.5
+
+
+def test_fault_during_noise_change_hits_the_change_and_the_noise_follows_the_schedule(runs):
+    sc, res = load("fault_during_noise_change"), runs["fault_during_noise_change"]
+    seg = sc.noise.segment_index(res.t)
+    k = _index(sc, 5.0)
+    assert int(np.argmax(seg == 1)) == k == int(np.argmax(res.rho[:, 1] > 0))  # the step falls on the change
+    assert 0.0 < res.rho[k, 0] < 0.6 and res.rho[k, 0] == pytest.approx(0.3)  # the ramp is halfway through it
+    v = res.y[0] - res.x[0, :, :2]  # the measurement noise drawn (y = θ + v, D4)
+    for (a, b), r in (((0.0, 5.0), 1e-6), ((5.0, 15.0), 1e-3), ((15.0, 20.0), 1e-6)):
+        part = v[_index(sc, a):_index(sc, b)]
+        # sample variance of >= 5000 normal draws: relative standard error sqrt(2/n) <= 2 %; 10 % is 5 sigma
+        np.testing.assert_allclose(part.var(axis=0), r, rtol=0.10)
+
+
+def test_a_shipped_scenario_through_the_cli(tmp_path, capsys):
+    short = tmp_path / "simultaneous_faults.toml"
+    text = (ROOT / "reproduce/scenarios/simultaneous_faults.toml").read_text(encoding="utf-8")
+    short.write_text(text.replace("horizon = 20.0", "horizon = 9.0"), encoding="utf-8")  # past the faults
+    out = tmp_path / "sim.rrd"
+    assert main(["simulate", str(short), "--out", str(out), "--seeds", "1", "--no-progress"]) == 0, capsys.readouterr().err
+    assert "truth/theta1" in recorded_entities(out)
