@@ -30,6 +30,9 @@ from pathlib import Path
 
 from .errors import ConfigError, UnknownExperimentError
 
+# the shortest run any experiment makes per seed (E7's quick profile: 1 s at Te = 1 ms): the floor of the
+# memory check of --seeds, which cannot know each experiment's horizon (each simulation checks its own arrays)
+MIN_RUN_SAMPLES = 1001
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's code for Ctrl-C
@@ -270,6 +273,7 @@ def _remove_stale_temps(out_dir: Path) -> None:
 def _cmd_reproduce(args) -> int:
     from .experiments import RunContext, run_experiment
     from .reports import check_output_folder, record_timing
+    from .scenario import MIN_BYTES_PER_RUN_STEP
     from .validate import BYTES_PER_SEED, output_folder, require_memory
 
     ids = selected_ids(args.experiment)
@@ -279,8 +283,9 @@ def _cmd_reproduce(args) -> int:
               file=sys.stderr, flush=True)
         args.jobs = cores
     out_dir = output_folder(default_out(args.profile, args.out, args.reading), "--out")
-    if args.seeds is not None:  # the seed list itself; each simulation checks its own arrays
-        require_memory(args.seeds * BYTES_PER_SEED, "--seeds", args.seeds, "the seed list", hint="use fewer seeds")
+    if args.seeds is not None:  # refused before any work when even the smallest run of every seed cannot fit
+        require_memory(args.seeds * (BYTES_PER_SEED + MIN_RUN_SAMPLES * MIN_BYTES_PER_RUN_STEP), "--seeds", args.seeds,
+                       f"{args.seeds} runs of at least {MIN_RUN_SAMPLES} samples each", hint="use fewer seeds")
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
@@ -315,7 +320,7 @@ def _cmd_simulate(args) -> int:
     from .loop import simulate
     from .recording import Recording
     from .reports import describe_seeds
-    from .scenario import Scenario
+    from .scenario import MIN_BYTES_PER_RUN_STEP, Scenario
     from .sim_views import log_simulation, simulation_blueprint
     from .validate import output_file
 
@@ -327,6 +332,8 @@ def _cmd_simulate(args) -> int:
             raise ConfigError("--seeds", args.seeds, f"the scenario lists {len(seeds)} seeds ({describe_seeds(seeds)}); "
                                                      f"ask for at most {len(seeds)}, or list more seeds in the file")
         seeds = seeds[: args.seeds]
+    # x, y, u, sat(u), ρ per run and sample, and the controller's logged extras: twice the bare minimum
+    scenario.require_memory(len(seeds), 2 * MIN_BYTES_PER_RUN_STEP, "the simulation")
     result = simulate(scenario, ComputedTorque(scenario.arm), seeds=seeds, progress=not args.no_progress)
     with Recording(out, f"simulate-{scenario.name}", seed=seeds[0]) as rec:
         log_simulation(rec, result, "computed_torque", run=0)

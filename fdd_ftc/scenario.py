@@ -213,7 +213,10 @@ class Scenario:
         if self.u_max is not None:
             _put(self, "u_max", real(self.u_max, "u_max", "must be > 0 N m (or false for no saturation)", low=0.0, low_open=True))
         _put(self, "integrator", choice(self.integrator, "integrator", INTEGRATORS))
+        if validate.is_integer(self.seeds) and self.seeds > 0:  # a count: its batch must fit before the tuple is built
+            self.require_memory(int(self.seeds), MIN_BYTES_PER_RUN_STEP, "the scenario's seeds")
         _put(self, "seeds", validate.seeds(self.seeds, "seeds"))
+        self.require_memory(len(self.seeds), MIN_BYTES_PER_RUN_STEP, "the scenario's seeds")  # simulate runs them all
         for name, cls in (("reference", Reference), ("noise", NoiseSchedule), ("arm", ArmParams)):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(name, getattr(self, name), f"must be a {cls.__name__} object")

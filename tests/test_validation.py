@@ -7,6 +7,7 @@ check that the same inputs raise :class:`ConfigError` naming the field, never a 
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,8 @@ SCENARIO_CASES = {
     "x0 too short": ({"x0 = [0.5, 0.5, 1.5707963267948966, 3.141592653589793]": "x0 = [0.5, 0.5]"}, ("x0",)),
     "float seed": ({"seeds = [0, 1, 2]": "seeds = [0, 1.5]"}, ("seeds",)),
     "huge seed count": ({"seeds = [0, 1, 2]": "seeds = 1000000000000000"}, ("seeds", "needs")),
+    "seeds whose batch cannot fit": ({"seeds = [0, 1, 2]": "seeds = 100000000", "horizon = 0.05": "horizon = 20.0"},
+                                     ("seeds = 100000000", "the scenario's seeds", "needs")),
     "repeated seed": ({"seeds = [0, 1, 2]": "seeds = [0, 0]"}, ("seeds", "repeat")),
     "unknown integrator": ({'integrator = "rk4"': 'integrator = "rk5"'}, ("integrator = 'rk5'",)),
     "not TOML": ({"[arm]": "[arm"}, ("scenario file", "not valid TOML")),
@@ -83,11 +86,14 @@ SCENARIO_CASES = {
 
 @pytest.mark.parametrize("case", sorted(SCENARIO_CASES))
 def test_bad_scenario_file_is_one_line_and_writes_nothing(case, tmp_path, capsys):
+    """Each refused at once (a size is estimated, never allocated: 10 s would mean it was built)."""
     replace, needles = SCENARIO_CASES[case]
+    start = time.monotonic()
     scen = tmp_path / "bad.toml"
     scen.write_text(short_example(**replace), encoding="utf-8")
     out = tmp_path / "out" / "x.rrd"
     line = one_line_error(capsys, ["simulate", scen, "--out", out, "--no-progress"], *needles)
+    assert time.monotonic() - start < 10.0
     if case != "not TOML":
         assert "bad.toml: " in line  # the file is named in front of the field
     assert files_in(tmp_path) == {scen} and not (tmp_path / "out").exists()
@@ -177,6 +183,7 @@ def test_reproduce_out_under_proc_is_unwritable(capsys):
     (["reproduce", "e0", "--seeds", "0"], ("must be >= 1",)),
     (["reproduce", "e0", "--seeds", "2.5"], ("'2.5' is not an integer",)),
     (["reproduce", "e0", "--seeds", str(10**15)], ("--seeds", "needs")),
+    (["reproduce", "e0", "--seeds", str(10**7)], ("--seeds", "runs of at least 1001 samples")),
     (["reproduce", "e0", "--seed", "-1"], ("must be >= 0",)),
     (["reproduce", "e0", "--jobs", "0"], ("must be >= 1",)),
     (["reproduce", "e0", "--profile", "huge"], ("invalid choice",)),
