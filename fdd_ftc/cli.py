@@ -173,10 +173,8 @@ def selected_ids(requested: list[str]) -> list[str]:
     from .experiments import get_experiment
     from .experiments.registry import run_order
 
-    if "all" in requested:
-        return [e.id for e in run_order()]
-    wanted = {get_experiment(eid).id for eid in requested}  # UnknownExperimentError names the bad id
-    return [e.id for e in run_order() if e.id in wanted]
+    wanted = {get_experiment(eid).id for eid in requested if eid != "all"}  # UnknownExperimentError names a bad id
+    return [e.id for e in run_order() if "all" in requested or e.id in wanted]
 
 
 def available_cores() -> int:

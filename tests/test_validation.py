@@ -180,6 +180,7 @@ def test_reproduce_out_under_proc_is_unwritable(capsys):
 @pytest.mark.parametrize("argv, needles", [
     (["reproduce", "e99"], ("unknown experiment 'e99'",)),
     (["reproduce", "e0", "e99"], ("e99",)),  # a typo in any id is caught before the first runs
+    (["reproduce", "all", "e99"], ("e99",)),  # also next to 'all' (found by tools/probe_inputs.py: it ran all)
     (["reproduce", "e0", "--seeds", "0"], ("must be >= 1",)),
     (["reproduce", "e0", "--seeds", "2.5"], ("'2.5' is not an integer",)),
     (["reproduce", "e0", "--seeds", str(10**15)], ("--seeds", "needs")),
