@@ -8,10 +8,9 @@ chunk one vectorised batch). Each task or seed owns its random stream, so result
 recordings); ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one).
 
 Interrupts (issue 9): Ctrl-C reaches every process of the terminal's process group, workers included. Only
-the parent reacts (``fdd_ftc.cli``: one line, exit 130): workers are started with SIGINT and SIGTERM blocked
-(the mask is inherited through fork+exec, so a Ctrl-C while a worker imports numpy stays pending), and
-their initializer ignores SIGINT before unblocking (a pending Ctrl-C is then discarded, SIGTERM keeps its
-default action). When the parent stops waiting (an interrupt or an error), it cancels the queued tasks and
+the parent reacts (``fdd_ftc.cli``: one line, exit 130): workers are started with SIGINT and SIGTERM held
+back in both processes (:func:`_stop_signals_deferred`), and their initializer ignores SIGINT before
+unblocking (a pending Ctrl-C is then discarded, SIGTERM keeps its default action). When the parent stops waiting (an interrupt or an error), it cancels the queued tasks and
 terminates its workers at once instead of waiting for the running ones.
 """
 
@@ -20,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import signal
+import threading
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from typing import Callable, Iterable, Iterator, Sequence, TypeVar
@@ -33,16 +33,31 @@ _STOP_SIGNALS = {getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(si
 
 
 @contextlib.contextmanager
-def _stop_signals_blocked():
-    """SIGINT/SIGTERM held back in this thread (and in the processes it starts) for the block; delivered after."""
-    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+def _stop_signals_deferred():
+    """SIGINT/SIGTERM held back for the block, then handled as usual.
+
+    Two things are needed. The processes started in the block inherit the blocked mask through fork+exec
+    (a worker importing numpy never sees the Ctrl-C). And this process must not raise in the middle of
+    starting a worker (the worker would then read a truncated start-up message and print an EOFError):
+    blocking the main thread is not enough, since a process-directed signal goes to any other thread and
+    Python then runs its handler in the main thread anyway, so the Python handlers are replaced by one that
+    only notes the signal, and a noted signal is raised again once the real handlers are back.
+    """
+    noted: list[int] = []
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in _STOP_SIGNALS:
+            handlers[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS) if hasattr(signal, "pthread_sigmask") else None
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending signal reaches the noting handler now
+        for sig, handler in handlers.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        if noted:
+            signal.raise_signal(noted[0])  # handled by the real handler (the CLI's: one line, exit 130)
 
 
 def _worker_init() -> None:
@@ -82,7 +97,7 @@ def map_items(fn: Callable[..., T], items: Iterable, jobs: int = 1) -> Iterator[
     pool = ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=mp.get_context("spawn"),
                                initializer=_worker_init)
     try:
-        with _stop_signals_blocked():  # map submits every item now, which starts every worker
+        with _stop_signals_deferred():  # map submits every item now, which starts every worker
             results = pool.map(fn, items, chunksize=1)
         yield from results
     except BaseException:  # an interrupt, a failed task, or the consumer closing the generator early
