@@ -380,14 +380,24 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         for sig, handler in previous.items():
-            signal.signal(sig, handler)
+            # called from run(): the work is over, a later signal only ends the exit quietly (never re-raises
+            # here, so a second Ctrl-C right after the first gives no traceback); else the caller's handler
+            signal.signal(sig, _exit_quietly if handler is _raise_interrupted else handler)
 
 
 def run() -> None:
     """The ``fdd-ftc`` command: :func:`main`, then exit; a signal during interpreter shutdown exits quietly."""
     _install(_raise_interrupted)  # before anything heavy is imported
-    code = main()
-    _install(_exit_quietly)
+    try:
+        code = main()
+    except KeyboardInterrupt:  # a signal in the few instructions of main's finally, before _exit_quietly is in place
+        _exit_quietly(signal.SIGINT, None)
+    if code == EXIT_INTERRUPTED:
+        # the one line is out: further signals are ignored while the interpreter tears down (it resets a Python
+        # handler to the default before its last steps, so a second Ctrl-C there would kill the process with
+        # -2 instead of 130, but it leaves an ignored signal ignored). The teardown still runs (multiprocessing
+        # releases its semaphores); only SIGKILL stops it now.
+        _install(signal.SIG_IGN)
     sys.exit(code)
 
 

@@ -146,3 +146,20 @@ def test_atomic_temp_names_carry_the_writer_and_are_removed_on_failure(tmp_path)
     old.write_text("x")
     assert not atomic.is_stale(old)
     assert atomic.is_stale(old, now=time.time() + atomic.LEGACY_AGE + 1)
+
+
+@pytest.mark.parametrize("gap", [0.01, 0.05, 0.3])
+def test_a_second_ctrl_c_while_stopping_is_still_one_line_and_130(tmp_path, gap):
+    """The second signal lands in the handling of the first or in the exit (where Python resets the handlers
+    to the default, which would kill the process with -2): still exit 130 and one line."""
+    out = tmp_path / "out"
+    run = Run(out, "e1", "--profile", "quick")
+    run.wait_for(lambda: any("running" in ln for ln in run.lines))
+    time.sleep(0.3)
+    os.killpg(run.proc.pid, signal.SIGINT)
+    time.sleep(gap)
+    try:
+        os.killpg(run.proc.pid, signal.SIGINT)
+    except ProcessLookupError:  # already gone: the test then shows the first signal alone
+        pass
+    assert_clean_interrupt(run, out, "SIGINT")
