@@ -44,7 +44,7 @@ def test_every_shipped_scenario_loads_and_round_trips():
 def test_each_new_scenario_simulates_its_whole_horizon_finitely(runs, name):
     sc, res = load(name), runs[name]
     assert res.x.shape == (1, sc.n_steps + 1, 4) and res.t[-1] == pytest.approx(sc.horizon)
-    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u))
+    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u_applied))
     np.testing.assert_array_equal(res.rho, sc.rho(res.t))  # the plant saw the scenario's fault schedule
 
 
