@@ -111,6 +111,16 @@ def hex_color(rgb: RGB) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
+def viewer_color(name: str) -> RGB:
+    """The colour of ``name`` in a Rerun viewer: as :func:`color`, except that black (the truth, the ideal
+    variant) becomes near-white, because the viewer's plots have a dark background."""
+    c = color(name)
+    return VIEWER_SWAP.get(c, c)
+
+
+VIEWER_SWAP: dict[RGB, RGB] = {BLACK: (235, 235, 235)}
+
+
 def label(name: str) -> str:
     return method_style(name).label
 
@@ -169,7 +179,7 @@ class SeriesStyle:
 
 
 def series_style(entity: str) -> SeriesStyle:
-    """Legend name and colour of a scalar series from its entity path.
+    """Legend name and (viewer) colour of a scalar series from its entity path.
 
     The method is the first path part that names one (``ekf/error/theta1`` -> EKF; ``fdd/true/rho1`` -> true;
     ``fdd/a_aekf_calibrated/flag1`` -> A-AEKF (calibrated Th)); the leaf gives the quantity (``θ1``), a known
@@ -195,9 +205,8 @@ def series_style(entity: str) -> SeriesStyle:
     seed = re.fullmatch(r"seed(\d+)", leaf)
     what = f"seed {seed.group(1)}" if seed else _LEAVES.get(leaf, quantity(leaf, unit=False))
     if not methods:
-        return SeriesStyle(" ".join(x for x in (qualifier, what) if x) + run, color(entity))
+        return SeriesStyle(" ".join(x for x in (qualifier, what) if x) + run, viewer_color(entity))
     words = [label(m) + s for m, s in methods[:1]] + [f"({label(m) + s})" for m, s in methods[1:]]
-    st = method_style(methods[0][0])
     width = 2.0 if methods[0][0] in ("truth", "true") else 1.5
     name = " ".join(x for x in (*words, qualifier, what) if x) + run
-    return SeriesStyle(name, st.color, width)
+    return SeriesStyle(name, viewer_color(methods[0][0]), width)

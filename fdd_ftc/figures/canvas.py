@@ -115,6 +115,12 @@ def png_bytes(fig: Figure, caption: str | None = None) -> bytes:
         meta["Description"] = caption
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata=meta)
+    # constrained layout moves the axes a little on every draw; freeze the positions it found on the first
+    # one, so drawing the same figure again gives the same bytes as drawing a fresh copy once
+    if fig.get_layout_engine() is not None:
+        fig.set_layout_engine("none")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI, metadata=meta)
     data = buf.getvalue()
     if len(data) > MAX_BYTES:
         data = _palette_png(data, meta)
