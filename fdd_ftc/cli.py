@@ -69,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--gains", type=Path, default=None,
                    help="NTSC gains for e4/e5 from this file (as e7 writes tuned_gains.json); default: the gains e7 "
                         "tunes in this invocation (run first when not asked for)")
+    r.add_argument("--log-seeds", type=_positive_int, default=1, metavar="N",
+                   help="record the first N Monte Carlo runs in the .rrd files (run k > 0 under seeds/seed<s>/; default 1)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
     s = sub.add_parser("simulate", help="simulate a scenario file (computed torque on the true state) to an .rrd")
@@ -119,7 +121,7 @@ def _cmd_reproduce(args) -> int:
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out, args.reading),
         jobs=args.jobs,
-        progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
+        progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,
     )
     if args.experiment == "all" and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
@@ -134,6 +136,11 @@ def _cmd_reproduce(args) -> int:
         record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
         print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
         for path in written:
+            print(path)
+    if args.experiment == "all":  # the overview: every claim as a coloured grid, and the report page
+        from .report_page import write_overview
+
+        for path in write_overview(ctx.out_dir):
             print(path)
     return 0
 

@@ -6,9 +6,8 @@ and its tables (``tables/*.md``, assigned by the ``experiment:`` line of their p
 at most ``INLINE_ROWS`` rows is shown inline, every table is linked). Figures not named for an experiment
 (``figures/claims_summary.png`` ...) go to the top, with the count of verdicts.
 
-Claims files: ``{"provenance": {...}, "claims": [{"id", "statement", "evidence", "verdict", ...}]}`` with
-``verdict`` one of ``REPRODUCED`` / ``NOT REPRODUCED`` / ``NOT JUDGED``; the first round's files carry
-``reproduced: bool`` instead, which is read as REPRODUCED / NOT REPRODUCED.
+Claims files are read by `fdd_ftc.reports.read_claims_file` (validated, the verdict re-derived from the stored
+measurements and criterion): ``REPRODUCED`` / ``NOT REPRODUCED`` / ``NOT JUDGED``.
 
 Every link is relative to the page and points to a file that exists; the page depends only on the files
 (sorted, no time stamps), so the same outputs give the same page.
@@ -23,7 +22,6 @@ from pathlib import Path
 from urllib.parse import quote
 
 from .atomic import write_text_atomic
-from .errors import ConfigError
 from .style import VERDICT_SYMBOLS, VERDICTS
 
 INLINE_ROWS = 20
@@ -45,36 +43,14 @@ def _order(eid: str):
     return (0, int(m.group(1)), "") if m else (1, 0, eid)
 
 
-def verdict_of(claim: dict, where: str) -> str:
-    """The claim's verdict string, from ``verdict`` or the first round's ``reproduced`` bool."""
-    if "verdict" in claim:
-        v = str(claim["verdict"]).strip().upper()
-        if v not in VERDICTS:
-            raise ConfigError(f"{where}.verdict", claim["verdict"], f"must be one of {VERDICTS}")
-        return v
-    if isinstance(claim.get("reproduced"), bool):
-        return "REPRODUCED" if claim["reproduced"] else "NOT REPRODUCED"
-    raise ConfigError(where, sorted(claim), "a claim needs 'verdict' (or the first round's 'reproduced' bool)")
-
-
 def read_claims(path: Path) -> tuple[str, dict, list[dict]]:
-    """``(experiment, provenance, claims)`` of one claims file, each claim with a checked ``verdict``."""
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError("claims file", str(path), f"must be readable JSON ({exc})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("claims"), list):
-        raise ConfigError("claims file", str(path), "needs {'provenance': {...}, 'claims': [...]}")
-    prov = data.get("provenance") or {}
-    eid = str(prov.get("experiment") or Path(path).stem)
-    claims = []
-    for i, c in enumerate(data["claims"]):
-        where = f"{Path(path).name}: claims[{i}]"
-        if not isinstance(c, dict) or "id" not in c:
-            raise ConfigError(where, c, "a claim needs at least 'id' and a verdict")
-        claims.append({"id": str(c["id"]), "statement": str(c.get("statement", "")), "evidence": str(c.get("evidence", "")),
-                       "verdict": verdict_of(c, where)})
-    return eid, prov, claims
+    """``(experiment, provenance, claims)`` of one claims file, read and re-judged by
+    `fdd_ftc.reports.read_claims_file` (one reader for every claims file; a malformed file is a ConfigError)."""
+    from .reports import read_claims_file
+
+    prov, claims = read_claims_file(Path(path))
+    rows = [{"id": c.id, "statement": c.statement, "evidence": c.evidence, "verdict": c.verdict} for c in claims]
+    return str(prov["experiment"]), prov, rows
 
 
 def claim_rows(out_dir: str | Path) -> list[tuple[str, str, str]]:
@@ -209,3 +185,20 @@ def build_report_page(out_dir: str | Path, *, titles: dict[str, tuple[str, str]]
 def write_report_page(out_dir: str | Path, *, titles: dict | None = None) -> Path:
     """Write ``<out_dir>/README.md`` atomically; return its path."""
     return write_text_atomic(Path(out_dir) / PAGE_NAME, build_report_page(out_dir, titles=titles))
+
+
+OVERVIEW_FIGURE = "claims_summary"
+
+
+def write_overview(out_dir: str | Path) -> list[Path]:
+    """After ``reproduce all``: ``figures/claims_summary.png`` (`fdd_ftc.figures.claims_summary`, when there are
+    claims) and the report page ``README.md``; return the paths written."""
+    from .figures import claims_summary, save_figure
+
+    out = Path(out_dir)
+    written = []
+    rows = claim_rows(out)
+    if rows:
+        written.append(save_figure(claims_summary(rows), out / "figures" / f"{OVERVIEW_FIGURE}.png"))
+    written.append(write_report_page(out))
+    return written

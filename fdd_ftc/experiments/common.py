@@ -27,12 +27,13 @@ from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
 from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import arm_strips
+from ..style import STYLES, viewer_color
 
 E3_Q, E3_R = E3_TRUE_Q, E3_TRUE_R  # E3's true noise (SPEC §5), also the plant noise of E4 and E5
 ALPHA = 0.05  # significance level of every one-sided test in the claims
 
-COLORS = {"smc": (230, 120, 30), "ntsc": (40, 120, 230), "ntsc_printed": (120, 60, 200), "smc_ftc": (200, 60, 160),
-          "ntsc_ftc": (20, 170, 90), "reference": (150, 150, 150)}
+# the arm drawings' colours in the recordings: the figures' colours (`fdd_ftc.style`, one source for both)
+COLORS = {k: viewer_color(k) for k in STYLES}
 
 
 # -- Monte Carlo summaries ---------------------------------------------------------------------------------
@@ -305,3 +306,27 @@ def log_arm(rec: Recording, entity: str, t: np.ndarray, theta: np.ndarray, arm, 
     """The arm as 2-D line strips over time, downsampled to ~50 Hz, in a fixed colour."""
     rec.line_strips(entity, *arm_strips(t, theta, arm, Te))
     rec.stream.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=[0.015]), static=True)
+
+
+# -- recordings beyond seed 0 and Monte Carlo bands (issue 11) ------------------------------------------------
+
+
+def log_more_runs(rec, seeds, log_seeds: int, log_one) -> None:
+    """Log runs 1 .. ``log_seeds``-1 of ``seeds`` with ``log_one(view, run)``, each under ``seeds/seed<s>/``
+    (`fdd_ftc.recording.logged_runs`); run 0 is the caller's, at SPEC §6's paths."""
+    from ..recording import logged_runs
+
+    for k, _, prefix in logged_runs(seeds, log_seeds)[1:]:
+        log_one(rec.under(prefix), k)
+
+
+def log_error_bands(rec, t, x_true, results: dict, *, stride: int = 1) -> None:
+    """``bands/<filter>/error/<state>``: the ±RMS band over the runs (`fdd_ftc.bands.rms_band`), the band the
+    error panels of Figs. 4/5 shade (`fdd_ftc.figures.state_estimates`)."""
+    from ..bands import rms_band
+
+    if np.asarray(x_true).shape[0] < 2:
+        return
+    for name, res in results.items():
+        band = rms_band(np.asarray(res.states)[..., :4] - np.asarray(x_true))
+        rec.bands(f"bands/{name}/error", t, band, STATES, method=name, stride=stride)

@@ -25,7 +25,11 @@ from ..estimation.models import ArmEulerModel
 from ..paper_scenarios import ASSUMED_COVARIANCE, constant_noise
 from ..recording import Recording
 from ..scenario import Scenario
-from .common import EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
+from ..figures import state_estimates
+from .common import (
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, log_error_bands, log_more_runs, noise_table,
+    rmse_claims,
+)
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
@@ -92,5 +96,8 @@ def run(ctx: RunContext) -> ExperimentResult:
     with Recording(path, "e1", seed=seeds[0]) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
+        log_error_bands(rec, t, sim.x, results, stride=stride)
+        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS), noise_grid("a_ekf")), collapse_panels=True))
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)
+    figures = {"e1_fig4_states": state_estimates(sim, results)}
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

@@ -35,7 +35,11 @@ from ..paper_scenarios import ASSUMED_COVARIANCE
 from ..recording import Recording
 from ..reports import Table, summarise
 from ..scenario import NoiseSchedule, NoiseSegment, Scenario
-from .common import EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, noise_table, rmse_claims
+from ..figures import state_estimates
+from .common import (
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, log_error_bands, log_more_runs, noise_table,
+    rmse_claims,
+)
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
@@ -150,6 +154,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         changes = [c for c in (CHANGE_ON, CHANGE_OFF) if c <= t[-1]]
         rec.text_events("events", changes, [f"true noise Q = R -> {HIGH:g} I2", f"true noise Q = R -> {LOW:g} I2"][: len(changes)],
                         level="WARN")
+        log_error_bands(rec, t, sim.x, results, stride=stride)
+        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), noise_grid("a_ekf")),
                                     collapse_panels=True))
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)
+    high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
+    figures = {"e2_fig5_states": state_estimates(sim, results, shaded=high)}
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

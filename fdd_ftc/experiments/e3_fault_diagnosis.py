@@ -32,11 +32,12 @@ from ..estimation.fdd_metrics import (
     steady_mask,
 )
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, E3_TRUE_Q, E3_TRUE_R, constant_noise
+from ..figures import fault_estimates
 from ..recording import Recording
 from ..claims import REPRODUCED, AllOf, Claim, Compare, Measurement, Not, judge
 from ..reports import Table
 from ..scenario import Scenario
-from .common import calibrated_thresholds, usable_thresholds
+from .common import calibrated_thresholds, log_more_runs, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {
@@ -231,6 +232,15 @@ def log_fdd(rec, t, sim, results, all_metrics, events, stride) -> None:
     rec.text_events("events", [times[i] for i in order], [texts[i] for i in order], level="WARN")
 
 
+def log_fdd_events(rec, t, results, all_metrics, events) -> None:
+    """Seed 0's flag changes (paper thresholds) as markers on the ρ̂ curves and text, the fault onsets as
+    markers on the true ρ (`fdd_ftc.recording.Recording.flag_events` / ``fault_markers``)."""
+    for f, res in results.items():
+        rec.flag_events(f"fdd/{f}", t, all_metrics[(f, "paper")]["flags"][0], method=f, values=res.rho_hat[0],
+                        events="events/flags")
+    rec.fault_markers("fdd/true", [e for e in events if e.onset <= t[-1]])
+
+
 def blueprint() -> rrb.Blueprint:
     rho_views = [
         rrb.TimeSeriesView(name=f"ρ{i} (Fig. 6)", contents=[f"/fdd/true/rho{i}", f"/fdd/aekf/rho{i}", f"/fdd/a_aekf/rho{i}",
@@ -282,8 +292,15 @@ def run(ctx: RunContext) -> ExperimentResult:
     with Recording(path, "e3", seed=seeds[0]) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
+        log_fdd_events(rec, t, results, all_metrics, events)
+        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (
+            log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
+            [view.series(f"fdd/{f}", t[::stride], r.rho_hat[k, ::stride], ("rho1", "rho2")) for f, r in results.items()]))
         rec.blueprint(blueprint())
     tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations)]
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)
+    figures = {"e3_fig6_fault_estimates": fault_estimates(
+        t, sim.rho, {f: r.rho_hat for f, r in results.items()}, PAPER_THRESHOLDS,
+        {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0])}
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

@@ -41,6 +41,7 @@ from ..loop import SimResult, simulate
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..paper_scenarios import E3_FAULTS, constant_noise
 from ..parallel import map_tasks
+from ..figures import controller_comparison
 from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import fault_events
@@ -299,4 +300,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                 times, texts = fault_events(r0.scenario)
                 rec.text_events(f"{case}/events", times, texts, level="WARN")
         rec.blueprint(blueprint())
-    return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source})
+    figures = {f"e4_{case}_smc_vs_ntsc": controller_comparison({c: res[(case, c)] for c in CONTROLLERS},
+                                                               u_ref=reference_torque(res[(case, "ntsc")].scenario) if case == "nominal" else None)
+               for case in ("nominal", "faults")}
+    return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
+                            figures=figures)

@@ -422,4 +422,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         order = np.argsort(times, kind="stable")
         rec.text_events("events", [times[i] for i in order], [texts[i] for i in order], level="WARN")
         rec.blueprint(blueprint(names))
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source})
+    from ..figures import active_ftc
+
+    figures = {"e5_active_ftc": active_ftc(res, sc.faults)}
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
+                            figures=figures)

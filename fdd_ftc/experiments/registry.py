@@ -34,6 +34,7 @@ class RunContext:
     jobs: int = 1
     progress: bool = False
     reading: Reading = LITERAL  # --reading axis=option,...: the paper's ambiguities (fdd_ftc.readings)
+    log_seeds: int = 1  # --log-seeds N: the recordings hold the first N Monte Carlo runs (`fdd_ftc.recording.logged_runs`)
     gains: Path | None = None  # --gains FILE: the NTSC gains E4/E5 use (else E7's, tuned in this invocation)
     study: bool = False  # a run inside the readings study: claims are what counts; recorded runs are shared
     # (ctx.records) and work that feeds no claim (reference cross-checks, sensitivity tables) is skipped
@@ -49,6 +50,8 @@ class RunContext:
             raise ConfigError("seed", self.base_seed, "must be an integer >= 0")
         if not isinstance(self.jobs, int) or self.jobs < 1:
             raise ConfigError("jobs", self.jobs, "must be an integer >= 1")
+        if isinstance(self.log_seeds, bool) or not isinstance(self.log_seeds, int) or self.log_seeds < 1:
+            raise ConfigError("log_seeds", self.log_seeds, "must be an integer >= 1 (the number of runs to record)")
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.gains is not None:
             object.__setattr__(self, "gains", Path(self.gains))
@@ -85,6 +88,9 @@ class ExperimentResult:
     recordings: list[Path] = field(default_factory=list)
     seeds: list[int] = field(default_factory=list)  # the Monte Carlo seeds used, for the provenance header
     inputs: dict[str, str] = field(default_factory=dict)  # inputs besides code and seeds (e.g. where gains came from)
+    # {file stem: matplotlib Figure} (`fdd_ftc.figures`); the runner writes each as <out>/figures/<stem>.png, the
+    # stem starting with the experiment id so the report page (`fdd_ftc.report_page`) files it under its experiment
+    figures: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

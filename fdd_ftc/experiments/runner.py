@@ -1,7 +1,8 @@
 """Run a registered experiment and write what it reports, all or nothing.
 
-The experiment computes everything first; only then are its tables and claims written, each
-atomically, so a failure or an interrupt never leaves a half-written report.
+The experiment computes everything first; only then are its tables, claims and figures written, each
+atomically, so a failure or an interrupt never leaves a half-written report. Figures go to
+``<out>/figures/<name>.png`` (`fdd_ftc.figures.save_figure`: deterministic bytes, <= 300 kB).
 """
 
 from __future__ import annotations
@@ -27,4 +28,14 @@ def run_experiment(eid: str, ctx: RunContext) -> tuple[ExperimentResult, list[Pa
         written += write_table(table, ctx.out_dir, prov)
     if result.claims:
         written += write_claims(eid, result.claims, ctx.out_dir, prov, known={e.id for e in all_experiments()})
+    written += write_figures(result.figures, ctx.out_dir)
     return result, written + list(result.recordings), elapsed
+
+
+def write_figures(figures: dict, out_dir: Path) -> list[Path]:
+    """Save ``{name: Figure}`` as ``<out_dir>/figures/<name>.png``, in name order; return the paths."""
+    if not figures:
+        return []
+    from ..figures import save_figure
+
+    return [save_figure(figures[name], Path(out_dir) / "figures" / f"{name}.png") for name in sorted(figures)]

@@ -72,7 +72,7 @@ def tuning_convergence(histories: dict, *, reference: dict | None = None, log_y:
         ax.set_xlabel("cost evaluations")
         ax.set_ylabel("best cost J = ITAE + 1e-4 ∫u² dt")
         ax.set_xlim(0, max(nf[-1] for nf, _ in curves.values()))
-        ax.legend(loc="upper right", ncol=1)
+        ax.legend(loc="best", ncol=1)
     return fig
 
 
