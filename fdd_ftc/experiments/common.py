@@ -330,3 +330,12 @@ def log_error_bands(rec, t, x_true, results: dict, *, stride: int = 1) -> None:
     for name, res in results.items():
         band = rms_band(np.asarray(res.states)[..., :4] - np.asarray(x_true))
         rec.bands(f"bands/{name}/error", t, band, STATES, method=name, stride=stride)
+
+
+def bands_grid(filters, *, name: str = "Monte Carlo error bands"):
+    """One view per state: seed 0's error and each filter's ±RMS band over the runs (:func:`log_error_bands`)."""
+    import rerun.blueprint as rrb
+
+    return rrb.Grid(*[rrb.TimeSeriesView(name=f"error {STATE_LABELS[s]}: seed 0 and ±RMS over the runs",
+                                         contents=[c for f in filters for c in (f"/{f}/error/{s}", f"/bands/{f}/error/{s}")])
+                      for s in STATES], grid_columns=2, name=name)

@@ -27,8 +27,8 @@ from ..recording import Recording
 from ..scenario import Scenario
 from ..figures import state_estimates
 from .common import (
-    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, log_error_bands, log_more_runs, noise_table,
-    rmse_claims,
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, diverged_at, divergence_text, log_error_bands, log_more_runs,
+    noise_table, rmse_claims,
 )
 from .registry import ExperimentResult, RunContext, experiment
 
@@ -98,6 +98,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_true_noise(rec, t, sc.noise, stride=stride)
         log_error_bands(rec, t, sim.x, results, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
-        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS), noise_grid("a_ekf")), collapse_panels=True))
+        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS), bands_grid(FILTERS), noise_grid("a_ekf")), collapse_panels=True))
     figures = {"e1_fig4_states": state_estimates(sim, results)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

@@ -37,8 +37,8 @@ from ..reports import Table, summarise
 from ..scenario import NoiseSchedule, NoiseSegment, Scenario
 from ..figures import state_estimates
 from .common import (
-    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, diverged_at, divergence_text, log_error_bands, log_more_runs, noise_table,
-    rmse_claims,
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, diverged_at, divergence_text, log_error_bands, log_more_runs,
+    noise_table, rmse_claims,
 )
 from .registry import ExperimentResult, RunContext, experiment
 
@@ -156,7 +156,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                         level="WARN")
         log_error_bands(rec, t, sim.x, results, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
-        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), noise_grid("a_ekf")),
+        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS), noise_grid("a_ekf")),
                                     collapse_panels=True))
     high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
     figures = {"e2_fig5_states": state_estimates(sim, results, shaded=high)}

@@ -32,7 +32,9 @@ from ..estimation.fdd_metrics import (
     steady_mask,
 )
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, E3_TRUE_Q, E3_TRUE_R, constant_noise
+from ..bands import mean_std_band
 from ..figures import fault_estimates
+from ..figures.faults import RHO_YLIM
 from ..recording import Recording
 from ..claims import REPRODUCED, AllOf, Claim, Compare, Measurement, Not, judge
 from ..reports import Table
@@ -232,10 +234,13 @@ def log_fdd(rec, t, sim, results, all_metrics, events, stride) -> None:
     rec.text_events("events", [times[i] for i in order], [texts[i] for i in order], level="WARN")
 
 
-def log_fdd_events(rec, t, results, all_metrics, events) -> None:
+def log_fdd_events(rec, t, results, all_metrics, events, stride: int = 1) -> None:
     """Seed 0's flag changes (paper thresholds) as markers on the ρ̂ curves and text, the fault onsets as
-    markers on the true ρ (`fdd_ftc.recording.Recording.flag_events` / ``fault_markers``)."""
+    markers on the true ρ (`fdd_ftc.recording.Recording.flag_events` / ``fault_markers``), and each filter's
+    ρ̂ mean ± std over the runs (``bands/<filter>/rho<i>``, the band Fig. 6 shades)."""
     for f, res in results.items():
+        if res.rho_hat.shape[0] > 1:
+            rec.bands(f"bands/{f}", t, mean_std_band(res.rho_hat), ("rho1", "rho2"), method=f, stride=stride)
         rec.flag_events(f"fdd/{f}", t, all_metrics[(f, "paper")]["flags"][0], method=f, values=res.rho_hat[0],
                         events="events/flags")
     rec.fault_markers("fdd/true", [e for e in events if e.onset <= t[-1]])
@@ -243,8 +248,11 @@ def log_fdd_events(rec, t, results, all_metrics, events) -> None:
 
 def blueprint() -> rrb.Blueprint:
     rho_views = [
-        rrb.TimeSeriesView(name=f"ρ{i} (Fig. 6)", contents=[f"/fdd/true/rho{i}", f"/fdd/aekf/rho{i}", f"/fdd/a_aekf/rho{i}",
-                                                          f"/fdd/threshold/rho{i}"])
+        rrb.TimeSeriesView(name=f"ρ{i} [-] (Fig. 6)", contents=[f"/fdd/true/rho{i}", f"/fdd/aekf/rho{i}", f"/fdd/a_aekf/rho{i}",
+                                                              f"/fdd/threshold/rho{i}", f"/fdd/true/rho{i}_onset",
+                                                              f"/fdd/aekf/flag{i}_raised", f"/fdd/a_aekf/flag{i}_raised",
+                                                              f"/bands/aekf/rho{i}", f"/bands/a_aekf/rho{i}"],
+                           axis_y=rrb.ScalarAxis(range=RHO_YLIM))  # the figure's axis: a diverging ρ̂ hides the rest
         for i in (1, 2)
     ]
     flag_views = [
@@ -292,7 +300,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     with Recording(path, "e3", seed=seeds[0]) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
-        log_fdd_events(rec, t, results, all_metrics, events)
+        log_fdd_events(rec, t, results, all_metrics, events, stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (
             log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
             [view.series(f"fdd/{f}", t[::stride], r.rho_hat[k, ::stride], ("rho1", "rho2")) for f, r in results.items()]))

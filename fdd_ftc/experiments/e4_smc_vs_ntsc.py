@@ -46,7 +46,7 @@ from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import fault_events
 from ..scenario import Scenario
-from .common import COLORS, E3_Q, E3_R, diverged_at, log_arm, ntsc_gains
+from .common import COLORS, E3_Q, E3_R, diverged_at, log_arm, log_more_runs, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=5.0, seeds=2), "paper": dict(horizon=20.0, seeds=20)}
@@ -294,9 +294,11 @@ def run(ctx: RunContext) -> ExperimentResult:
             for (cs, c), r in res.items():
                 if cs == case:
                     log_controller_run(rec, f"{case}/", c, r)
+                    log_more_runs(rec, r.seeds, ctx.log_seeds, lambda view, k: log_controller_run(view, f"{case}/", c, r, run=k))
             log_arm(rec, f"{case}/arm/reference", r0.t, r0.theta_d, r0.scenario.arm, r0.scenario.Te, COLORS["reference"])
             if r0.scenario.faults:
                 rec.series(f"{case}/fault/true", r0.t, r0.rho, ("rho1", "rho2"))
+                rec.fault_markers(f"{case}/fault/true", r0.scenario.faults)
                 times, texts = fault_events(r0.scenario)
                 rec.text_events(f"{case}/events", times, texts, level="WARN")
         rec.blueprint(blueprint())

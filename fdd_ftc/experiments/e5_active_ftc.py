@@ -69,8 +69,8 @@ from ..claims import AllOf, Claim, Compare, Measurement
 from ..reports import Table, summarise
 from ..scenario import Fault, Scenario
 from ..sim_views import fault_events
-from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, ntsc_gains,
-                     usable_thresholds)
+from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
+                     ntsc_gains, usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
 
 FILTER = "a_aekf"
@@ -412,6 +412,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         rec.series("fdd/threshold", t[[0, -1]], np.tile(thresholds.get(FILTER, PAPER_THRESHOLDS), (2, 1)), ("rho1", "rho2"))
         for n, r in res.items():
             _log(rec, n, r)
+            log_more_runs(rec, r.seeds, ctx.log_seeds, lambda view, k: _log(view, n, r, run=k))
+        rec.fault_markers("fault/true", sc.faults)
         times, texts = fault_events(sc)
         if "ntsc_ftc" in res and res["ntsc_ftc"].flags is not None:
             fl = res["ntsc_ftc"].flags[0]

@@ -19,6 +19,8 @@ from ..bands import mean_std_band
 from ..errors import ConfigError
 from .canvas import decimate, decimate_band, figure_style, new_figure
 
+RHO_YLIM = (-0.4, 1.2)  # the ρ̂ axis of Fig. 6 and of the e3 recording's ρ views (module docstring)
+
 
 def _intervals(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
     """Maximal runs of True in ``mask`` as ``(start, end)`` times (end = the first sample after, or the last time)."""
@@ -52,7 +54,7 @@ def _widest_first(est: dict, i: int) -> list[str]:
 
 
 def fault_estimates(t, rho_true, rho_hat: dict, thresholds, flags: dict | None = None, *, run: int = 0,
-                    seed: int | None = None, rho_ylim=(-0.4, 1.2), title: str | None = None):
+                    seed: int | None = None, rho_ylim=RHO_YLIM, title: str | None = None):
     """Fig. 6 from ``t`` (N,), the true ρ (N, 2), ``{filter: ρ̂ (B, N, 2)}``, thresholds and optional flags.
 
     ``thresholds``: ``(Th1, Th2)`` for all filters or ``{filter: (Th1, Th2)}`` (an infinite one is not
