@@ -252,7 +252,8 @@ def blueprint() -> rrb.Blueprint:
                                                               f"/fdd/threshold/rho{i}", f"/fdd/true/rho{i}_onset",
                                                               f"/fdd/aekf/flag{i}_raised", f"/fdd/a_aekf/flag{i}_raised",
                                                               f"/bands/aekf/rho{i}", f"/bands/a_aekf/rho{i}"],
-                           axis_y=rrb.ScalarAxis(range=RHO_YLIM))  # the figure's axis: a diverging ρ̂ hides the rest
+                           axis_y=rrb.ScalarAxis(range=RHO_YLIM),  # the figure's axis: a diverging ρ̂ hides the rest
+                           plot_legend=rrb.PlotLegend("RightBottom"))  # below ρ = 0 after the onsets: the emptiest corner
         for i in (1, 2)
     ]
     flag_views = [
