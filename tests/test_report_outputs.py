@@ -41,7 +41,8 @@ def _run(out: Path, ids, log_seeds: int = 1) -> dict:
 @pytest.fixture(scope="module")
 def quick_all(tmp_path_factory):
     out = tmp_path_factory.mktemp("all")
-    results = _run(out, [e.id for e in run_order()], log_seeds=2)
+    # the paper's experiments in run order (E7 before E4/E5); the readings study is not part of the page's test
+    results = _run(out, [e.id for e in run_order() if e.id == "e0" or e.id in PROMISED], log_seeds=2)
     overview = write_overview(out)
     return out, results, overview
 
