@@ -156,7 +156,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                         level="WARN")
         log_error_bands(rec, t, sim.x, results, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
-        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS), noise_grid("a_ekf")),
+        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS),
+                                             noise_grid("a_ekf")),
                                     collapse_panels=True))
     high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
     figures = {"e2_fig5_states": state_estimates(sim, results, shaded=high)}
