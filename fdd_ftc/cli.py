@@ -132,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--gains", type=Path, default=None,
                    help="NTSC gains for e4/e5 from this file (as e7 writes tuned_gains.json); default: the gains e7 "
                         "tunes in this invocation (run first when not asked for)")
+    r.add_argument("--log-seeds", type=_positive_int, default=1, metavar="N",
+                   help="record the first N Monte Carlo runs in the .rrd files (run k > 0 under seeds/seed<s>/; default 1)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
     s = sub.add_parser("simulate", help="simulate a scenario file (computed torque on the true state) to an .rrd")
@@ -286,7 +288,7 @@ def _cmd_reproduce(args) -> int:
                        f"{args.seeds} runs of at least {MIN_RUN_SAMPLES} samples each", hint="use fewer seeds")
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
-        progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
+        progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,
     )
     if "all" in args.experiment and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
@@ -305,6 +307,11 @@ def _cmd_reproduce(args) -> int:
         for path in written:
             print(path, flush=True)
         rows.append((eid, result, written, elapsed))
+    if "all" in args.experiment:  # the overview: every claim as a coloured grid, and the report page
+        from .report_page import write_overview
+
+        for path in write_overview(ctx.out_dir):
+            print(path, flush=True)
     print("\n".join(summary_lines(rows, out_dir)), file=sys.stderr, flush=True)
     diverging = [eid for eid, result, _, _ in rows if (diverged_runs(result) or (0, 0))[1]]
     if diverging:  # issue 9: a diverged run never passes silently
