@@ -99,5 +99,5 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_error_bands(rec, t, sim.x, results, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS), bands_grid(FILTERS), noise_grid("a_ekf")), collapse_panels=True))
-    figures = {"e1_fig4_states": state_estimates(sim, results)}
+    figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, results)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

@@ -309,7 +309,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations)]
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
-    figures = {"e3_fig6_fault_estimates": fault_estimates(
+    figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
         t, sim.rho, {f: r.rho_hat for f, r in results.items()}, PAPER_THRESHOLDS,
         {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0])}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

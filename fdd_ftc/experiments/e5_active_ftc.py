@@ -426,6 +426,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         rec.blueprint(blueprint(names))
     from ..figures import active_ftc
 
-    figures = {"e5_active_ftc": active_ftc(res, sc.faults)}
+    figures = {} if ctx.study else {"e5_active_ftc": active_ftc(res, sc.faults)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
                             figures=figures)

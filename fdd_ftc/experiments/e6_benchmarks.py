@@ -266,6 +266,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     from ..figures import benchmark_convergence
 
     curves = {(fn, m): [h for t, _, h, _ in results if t.function == fn and t.method == m] for fn in functions for m in methods}
-    figures = {"e6_table3_convergence": benchmark_convergence(curves, {fn: FUNCTIONS[fn].f_min(prof.dim) for fn in functions})}
+    figures = {} if ctx.study else {"e6_table3_convergence": benchmark_convergence(curves, {fn: FUNCTIONS[fn].f_min(prof.dim) for fn in functions})}
     return ExperimentResult(tables=tables, claims=claims(t3, ranks, len(functions)),
                             recordings=[ctx.rrd_path("e6")], seeds=seeds, figures=figures)
