@@ -17,7 +17,7 @@ export RERUN_ANALYTICS := 0
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dask]"  # dask: the Dask backend, tested by make test
 	touch $(STAMP)
 
 env: $(STAMP)

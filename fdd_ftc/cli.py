@@ -2,6 +2,7 @@
 
     fdd-ftc list
     fdd-ftc reproduce e1|...|all [--profile quick|paper] [--seeds N] [--seed S] [--out DIR] [--jobs N]
+                     [--scheduler local:N|tcp://HOST:PORT]
     fdd-ftc simulate SCENARIO.toml --out FILE.rrd [--seeds N]
 
 Bad input (unknown experiment, invalid scenario, unreadable file) gives one line on stderr and exit code 2.
@@ -62,7 +63,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=None,
                    help="output folder (default: reports/ for the paper profile, reports/<profile>/ otherwise, so a "
                         "short run never overwrites the committed paper results)")
-    r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (results do not depend on it)")
+    r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes, at most the number of cores "
+                                                                 "(results do not depend on it)")
+    r.add_argument("--scheduler", default=os.environ.get("FDD_FTC_SCHEDULER") or None,
+                   help="run the tasks on Dask instead of --jobs local processes: local:N starts N local Dask workers, "
+                        "tcp://HOST:PORT uses a running Dask scheduler (default: $FDD_FTC_SCHEDULER; results do not "
+                        "depend on it; needs fdd-ftc[dask])")
     r.add_argument("--reading", default=None, metavar="AXIS=OPTION[,...]",
                    help="run under another reading of the paper's ambiguities (fdd_ftc.readings; `fdd-ftc readings` lists "
                         "them); default: the literal reading")
@@ -113,13 +119,14 @@ def _cmd_list() -> int:
 def _cmd_reproduce(args) -> int:
     from .experiments import RunContext, get_experiment, run_experiment
     from .experiments.registry import run_order
+    from .parallel import cap_jobs, scheduler
     from .reports import check_output_folder, record_timing
 
     ids = [e.id for e in run_order()] if args.experiment == "all" else [get_experiment(args.experiment).id]
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=default_out(args.profile, args.out, args.reading),
-        jobs=args.jobs,
-        progress=not args.no_progress, gains=args.gains, reading=args.reading or "",
+        jobs=cap_jobs(args.jobs),
+        progress=not args.no_progress, gains=args.gains, reading=args.reading or "", scheduler=args.scheduler,
     )
     if args.experiment == "all" and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
@@ -128,13 +135,14 @@ def _cmd_reproduce(args) -> int:
         from .experiments.common import load_tuned_gains
 
         load_tuned_gains(ctx.gains)
-    for eid in ids:
-        print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
-        _, written, elapsed = run_experiment(eid, ctx)
-        record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
-        print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
-        for path in written:
-            print(path)
+    with scheduler(ctx.scheduler, progress=ctx.progress):  # one backend (and one Dask cluster) for every experiment
+        for eid in ids:
+            print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
+            _, written, elapsed = run_experiment(eid, ctx)
+            record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
+            print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
+            for path in written:
+                print(path)
     return 0
 
 

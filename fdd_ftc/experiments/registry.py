@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import ConfigError, UnknownExperimentError
+from ..parallel import parse_scheduler
 from ..progress import progress_bar
 from ..readings import LITERAL, Reading
 from ..claims import Claim
@@ -25,7 +26,11 @@ PROFILES = ("quick", "paper")
 
 @dataclass(frozen=True)
 class RunContext:
-    """What the user asked for: profile, number of seeds, base seed, output folder, jobs, progress."""
+    """What the user asked for: profile, number of seeds, base seed, output folder, jobs, progress, scheduler.
+
+    ``scheduler`` names where the maps over independent tasks run (``fdd_ftc.parallel.scheduler``: None = ``jobs``
+    local processes, ``local:N``, ``tcp://HOST:PORT``); the caller enters it once, results never depend on it.
+    """
 
     profile: str = "quick"
     seeds: int | None = None  # override of the profile's number of Monte Carlo seeds / runs
@@ -39,6 +44,7 @@ class RunContext:
     # (ctx.records) and work that feeds no claim (reference cross-checks, sensitivity tables) is skipped
     produced: dict = field(default_factory=dict, compare=False, repr=False)  # what earlier experiments of this
     # invocation hand on (E7's tuned gains); never read back from files an earlier run left in out_dir
+    scheduler: str | None = None  # --scheduler: where the maps run (fdd_ftc.parallel.scheduler); never changes results
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -49,6 +55,7 @@ class RunContext:
             raise ConfigError("seed", self.base_seed, "must be an integer >= 0")
         if not isinstance(self.jobs, int) or self.jobs < 1:
             raise ConfigError("jobs", self.jobs, "must be an integer >= 1")
+        parse_scheduler(self.scheduler)  # a clear error for a malformed scheduler, before anything runs
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.gains is not None:
             object.__setattr__(self, "gains", Path(self.gains))
