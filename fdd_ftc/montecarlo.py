@@ -115,16 +115,23 @@ def monte_carlo(
     budget: float = DEFAULT_BUDGET,
     keep: Sequence[int] = (),
     jobs: int = 1,
+    size: int | None = None,
 ) -> MonteCarloResult:
     """Run ``fn`` over chunks of ``seeds`` on the active backend and fold the results (module docstring).
 
     ``bytes_per_seed``: the caller's estimate of the memory one seed takes inside ``fn`` at its peak (e.g. the
     number of samples times the floats a run stores per sample, times 8); with ``budget`` it sets the chunk
-    size. ``keep``: the seeds whose whole runs come back. ``jobs``: local worker processes (ignored on Dask).
-    ``fn`` must be picklable (a module-level function or a ``functools.partial`` of one).
+    size. ``size``: seeds per chunk, instead of the size :func:`chunk_size` picks (results do not depend on it;
+    ``Moments`` only to rounding unless it is a multiple of ``SEED_BLOCK``). ``keep``: the seeds whose whole runs
+    come back. ``jobs``: local worker processes (ignored on Dask). ``fn`` must be picklable (a module-level
+    function or a ``functools.partial`` of one).
     """
     seeds, keep = _check_seeds(seeds, keep)
-    size = chunk_size(len(seeds), bytes_per_seed, budget=budget, workers=slots(jobs))
+    if size is None:
+        size = chunk_size(len(seeds), bytes_per_seed, budget=budget, workers=slots(jobs))
+    elif isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+        raise ConfigError("size", size, "must be a positive number of seeds per chunk")
+    size = min(int(size), len(seeds))
     require_memory(size * bytes_per_seed, "seeds", len(seeds), f"one chunk of {size} seed(s)")
     chunks = plan(seeds, size, keep)
     per_seed: dict[str, list] = {}

@@ -36,3 +36,21 @@ def fdd_ftc_cli():
         )
 
     return run
+
+
+@pytest.fixture(scope="session")
+def dask_address():
+    """The address of a ``distributed.LocalCluster`` of 2 worker processes (loopback only), for the session.
+
+    Tests send work to it with ``fdd_ftc.parallel.scheduler(address)``; the cluster is not made the active
+    backend here, so every other test keeps the local pool.
+    """
+    distributed = pytest.importorskip("distributed")
+    from fdd_ftc.parallel import _local_cluster, sigint_shielded
+
+    with sigint_shielded():
+        cluster = _local_cluster(distributed, 2)
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
