@@ -168,3 +168,52 @@ def test_ctrl_c_gives_one_line_and_no_worker_traceback(where, tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "fdd-ftc: interrupted" in err
+
+
+def test_a_worker_with_other_code_is_refused(dask_address):
+    with scheduler(dask_address) as backend:
+        future = backend.client.submit(parallel._run_on_worker, parallel._Opaque(3), fn=_draw, digest="0" * 64,
+                                       pure=False)
+        with pytest.raises(ConfigError, match="runs fdd_ftc code") as err:
+            parallel._result(future)
+    assert err.value.field == "scheduler"
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_readme_cluster_commands(tmp_path, fdd_ftc_cli):
+    """The README's `dask scheduler` / `dask worker ADDRESS` / `fdd-ftc reproduce --scheduler ADDRESS` on
+    loopback: E6 quick with 1 run per algorithm (a map over (function, algorithm, run) tasks) gives the tables of the local pool."""
+    bin_dir = Path(sys.executable).parent
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    procs = [subprocess.Popen([str(bin_dir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
+    try:
+        procs.append(subprocess.Popen([str(bin_dir / "dask"), "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                       "--host", "127.0.0.1", "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True))
+        on_cluster = fdd_ftc_cli("reproduce", "e6", "--profile", "quick", "--seeds", "1", "--no-progress", "--out", tmp_path / "cluster",
+                                 "--scheduler", address)
+    finally:
+        for p in reversed(procs):
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+    assert on_cluster.returncode == 0, on_cluster.stderr
+    assert f"tasks go to the Dask cluster at {address}" in on_cluster.stderr
+    local = fdd_ftc_cli("reproduce", "e6", "--profile", "quick", "--seeds", "1", "--no-progress", "--out", tmp_path / "pool")
+    assert local.returncode == 0, local.stderr
+    ref = _tables_and_claims(tmp_path / "pool")
+    assert ref and _tables_and_claims(tmp_path / "cluster") == ref
