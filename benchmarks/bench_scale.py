@@ -6,8 +6,13 @@ they are cut into one chunk per worker. The cluster is started once, outside the
 seconds, is not part of a sweep's cost). ``benchmark.extra_info``: seeds per second of both and the ratio
 ``local:2 / serial`` (the speed-up; at most 2 on 2 cores). Short mode (``make test``, which passes
 ``--benchmark-max-time`` below 1 s): 64 seeds of 1 s and 2 rounds; otherwise 512 seeds of 2 s and 3 rounds.
-Timings on a shared machine are noisy: the floor in ``floors.toml`` only catches a backend that serialises.
+Timings on a shared machine are noisy (the 1-minute load average is stored with them). In short mode the
+batch is too small for two chunks to beat one (the closed loop's per-step cost hardly grows with the batch),
+so its ratio is below 1 and measures the backend's overhead; the floor in ``floors.toml`` only catches a gross
+regression of it (e.g. a cluster started per map).
 """
+
+import os
 
 import pytest
 from harness import compare
@@ -45,4 +50,5 @@ def test_seeds_per_second_local2_vs_serial(benchmark, request, local2):
     ours_s = benchmark.extra_info["ours_us"] * 1e-6
     peer_s = benchmark.extra_info["peer_us"] * 1e-6
     benchmark.extra_info.update({"seeds": n, "horizon_s": horizon, "seeds_per_s_local2": n / ours_s,
-                                 "seeds_per_s_serial": n / peer_s, "speedup": ratio})
+                                 "seeds_per_s_serial": n / peer_s, "speedup": ratio,
+                                 "load_average_1min": os.getloadavg()[0], "cores": os.cpu_count()})
