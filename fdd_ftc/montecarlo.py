@@ -15,9 +15,15 @@ and ``kept`` maps each seed of ``chunk.keep`` to its whole run (whatever a recor
 :func:`monte_carlo` cuts the seeds into chunks of :func:`chunk_size` seeds (from the memory one chunk may
 take, ``budget``, and the caller's estimate ``bytes_per_seed``), maps them over the active backend of
 ``fdd_ftc.parallel`` (local processes or a Dask cluster) and folds the results in seed order as they come
-back. The caller's memory holds the per-seed metrics (tiny), one reduction per streamed metric and the kept
-runs, never more than a chunk of whole runs; each worker holds one chunk at a time. Results do not depend on
-the budget, the backend or the number of workers (tests check this against the unchunked computation).
+back. Memory bound: each process that simulates holds one chunk at a time, at most ``budget`` (when
+``bytes_per_seed`` is an upper bound; ``require_memory`` refuses a chunk beyond the machine), so the machine
+holds at most ``workers * budget`` of whole runs; the caller holds the per-seed metrics (``seeds`` times a few
+floats: 144 bytes per seed for E1), one reduction per streamed metric (the shape of one run's metric), the
+kept runs, and the results of chunks that finished before an earlier one (at most about ``workers`` of them,
+since tasks start in seed order). Measured for E1 (``montecarlo_e1``, serial, 2 s horizon, default budget,
+chunks of 416 seeds): peak RSS 791 MiB for 1,000 seeds, 880 MiB for 10,000 (x86_64, 2 cores, shared).
+Results do not depend on the budget, the backend or the number of workers (tests check this against the
+unchunked computation).
 """
 
 from __future__ import annotations
