@@ -294,12 +294,14 @@ def _import_distributed():
 def scheduler(spec: str | None = None, *, progress: bool = False):
     """Send every map in the block to ``spec`` (see the module docstring); yields the backend.
 
-    ``progress`` shows, on stderr, a bar per map of more than one task. ``local:N`` starts the cluster here
-    and closes it on exit; an address connects to a running scheduler and waits for its first worker.
+    ``progress`` shows, on stderr, a bar per map of more than one task on Dask. ``local:N`` starts the cluster
+    here and closes it on exit; an address connects to a running scheduler and waits for its first worker.
     """
     kind, arg = parse_scheduler(spec)
     if kind == "pool":
-        backend = LocalPool(progress)
+        # Decision: no bar of its own on the local pool (stderr as before issue 14; E6 draws its own bar);
+        # on Dask the bar is the only sign of tasks running elsewhere
+        backend = LocalPool(progress=False)
         _active.append(backend)
         try:
             yield backend
