@@ -338,7 +338,7 @@ def _local_cluster(distributed, n: int):
 
     return distributed.LocalCluster(
         n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", scheduler_port=0,
-        dashboard_address=None,
+        dashboard_address="127.0.0.1:0",  # None still serves on :8787 (a warning when taken); a free loopback port
         silence_logs=logging.CRITICAL,  # workers torn down mid-task (Ctrl-C) log heartbeat errors; task errors still reach the caller
     )
 
