@@ -3,7 +3,7 @@
     fdd-ftc list
     fdd-ftc readings
     fdd-ftc reproduce ID [ID ...] | all [--profile quick|paper] [--seeds N] [--seed S] [--out DIR] [--jobs N]
-                      [--reading AXIS=OPTION,...] [--gains FILE]
+                      [--reading AXIS=OPTION,...] [--gains FILE] [--scheduler local:N|tcp://HOST:PORT]
     fdd-ftc simulate SCENARIO.toml --out FILE.rrd [--seeds N]
     fdd-ftc --version
 
@@ -125,7 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=None,
                    help="output folder (default: reports/ for the paper profile, reports/<profile>/ otherwise, so a "
                         "short run never overwrites the committed paper results)")
-    r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes (results do not depend on it)")
+    r.add_argument("--jobs", type=_positive_int, default=1, help="local worker processes, at most the number of cores "
+                                                                 "(results do not depend on it)")
+    r.add_argument("--scheduler", default=os.environ.get("FDD_FTC_SCHEDULER") or None,
+                   help="run the tasks on Dask instead of --jobs local processes: local:N starts N local Dask workers, "
+                        "tcp://HOST:PORT uses a running Dask scheduler (default: $FDD_FTC_SCHEDULER; results do not "
+                        "depend on it; needs fdd-ftc[dask])")
     r.add_argument("--reading", default=None, metavar="AXIS=OPTION[,...]",
                    help="run under another reading of the paper's ambiguities (fdd_ftc.readings; `fdd-ftc readings` lists "
                         "them); default: the literal reading")
@@ -272,6 +277,7 @@ def _remove_stale_temps(out_dir: Path) -> None:
 
 def _cmd_reproduce(args) -> int:
     from .experiments import RunContext, run_experiment
+    from .parallel import scheduler
     from .reports import check_output_folder, record_timing
     from .scenario import MIN_BYTES_PER_RUN_STEP
     from .validate import BYTES_PER_SEED, output_folder, require_memory
@@ -289,6 +295,7 @@ def _cmd_reproduce(args) -> int:
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,
+        scheduler=args.scheduler,
     )
     if "all" in args.experiment and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
@@ -298,15 +305,16 @@ def _cmd_reproduce(args) -> int:
 
         load_tuned_gains(ctx.gains)
     _remove_stale_temps(out_dir)
-    rows = []
-    for eid in ids:
-        print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
-        result, written, elapsed = run_experiment(eid, ctx)
-        record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
-        print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
-        for path in written:
-            print(path, flush=True)
-        rows.append((eid, result, written, elapsed))
+    with scheduler(ctx.scheduler, progress=ctx.progress):  # one backend (one Dask cluster) for every experiment
+        rows = []
+        for eid in ids:
+            print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
+            result, written, elapsed = run_experiment(eid, ctx)
+            record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
+            print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
+            for path in written:
+                print(path, flush=True)
+            rows.append((eid, result, written, elapsed))
     if "all" in args.experiment:  # the overview: every claim as a coloured grid, and the report page
         from .report_page import write_overview
 
