@@ -52,8 +52,19 @@ class Interrupted(KeyboardInterrupt):
         self.signame = signal.Signals(signum).name
 
 
+_pending: list[int] = []  # signals received; kept because a raise inside a callback can be swallowed
+
+
 def _raise_interrupted(signum, frame):
+    _pending.append(signum)
     raise Interrupted(signum)
+
+
+def _check_interrupted() -> None:
+    """Raise again an interrupt that arrived while Python ran a callback that swallows exceptions (a garbage
+    collector callback of dask.distributed prints "Exception ignored"): an interrupted run never exits 0."""
+    if _pending:
+        raise Interrupted(_pending[0])
 
 
 _reported = False  # the one line about an interrupt has been printed
@@ -310,6 +321,7 @@ def _cmd_reproduce(args) -> int:
         for eid in ids:
             print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
             result, written, elapsed = run_experiment(eid, ctx)
+            _check_interrupted()
             record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
             print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
             for path in written:
