@@ -57,13 +57,12 @@ def test_rho_column_is_minus_inverse_mass_times_diag_u():
 
 
 @pytest.mark.parametrize("augmented", [False, True])
-def test_scalar_fast_path_equals_batched_path(augmented):
-    from fdd_ftc.estimation.models import SCALAR_BATCH
-
+def test_prediction_does_not_depend_on_the_batch(augmented):
+    """One run predicted alone equals the same run inside a batch (no batch-size dependent branches)."""
     m = ArmEulerModel(Te=1e-3, params=ARMS[1], augmented=augmented)
-    x, u = _points(m.n, seed=7, batch=SCALAR_BATCH + 3)
+    x, u = _points(m.n, seed=7, batch=11)
     xb, Fb = m.predict(x, u)
-    for b in range(SCALAR_BATCH + 3):
+    for b in range(11):
         x1, F1 = m.predict(x[b : b + 1], u[b : b + 1])
         np.testing.assert_allclose(x1[0], xb[b], rtol=1e-14, atol=1e-15)
         np.testing.assert_allclose(F1[0], Fb[b], rtol=1e-13, atol=1e-15)

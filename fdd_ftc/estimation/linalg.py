@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf as _potrf
 
 from ..errors import ConfigError
 
@@ -13,46 +12,48 @@ def sym(A: np.ndarray) -> np.ndarray:
     return 0.5 * (A + np.swapaxes(A, -1, -2))
 
 
-SMALL_BATCH = 8  # up to this many runs, is_positive_definite calls LAPACK dpotrf per run
-_SIGN2 = np.array([[1.0, -1.0], [-1.0, 1.0]])
+def is_positive_definite(A: np.ndarray, rel_tol: float = 0.0) -> np.ndarray:
+    """Per-run test ``A_b + rel_tol · max_i |A_b,ii| I ≻ 0`` for a batch of symmetric matrices (B, n, n) -> (B,).
 
-
-def det2(S: np.ndarray) -> np.ndarray:
-    """Determinants of a batch of 2x2 matrices (B, 2, 2) -> (B,)."""
-    return S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
-
-
-def inv2(S: np.ndarray) -> np.ndarray:
-    """Closed-form inverse of a batch of 2x2 matrices (B, 2, 2): ``adj(S)/det(S)`` (no LAPACK call)."""
-    adj = S[:, ::-1, ::-1].transpose(0, 2, 1) * _SIGN2  # [[d, −b], [−c, a]]
-    return adj / det2(S)[:, None, None]
-
-
-def is_positive_definite(A: np.ndarray) -> np.ndarray:
-    """Per-run test ``A_b ≻ 0`` for a batch of symmetric matrices (B, n, n) -> (B,) bool.
-
-    Symmetric Gaussian elimination without pivoting (the pivots of a batched Cholesky/LDLᵀ):
-    ``A`` is positive definite iff every pivot is > 0. Unlike ``np.linalg.cholesky`` this does not
-    raise for the whole batch when one run fails, so the Eq. 15 guard can act run by run.
-    A 2x2 matrix uses the closed form ``a11 > 0 and det > 0``.
+    Symmetric Gaussian elimination without pivoting (the pivots of a batched Cholesky/LDLᵀ): positive
+    definite iff every pivot is > 0 (NaN fails). Unlike ``np.linalg.cholesky`` this does not raise for the
+    whole batch when one run fails, so the Eq. 15 guard and the divergence test act run by run. A 2x2
+    matrix (``rel_tol = 0``) uses the closed form ``a11 > 0 and det > 0``. ``rel_tol > 0`` accepts a matrix
+    that is positive definite to that relative precision (the divergence test, `fdd_ftc.estimation.ekf`).
     """
+    A = np.asarray(A, dtype=float)
     n = A.shape[-1]
-    if n == 1:
-        return A[:, 0, 0] > 0
-    if n == 2:
-        return (A[:, 0, 0] > 0) & (det2(A) > 0)
-    if A.shape[0] <= SMALL_BATCH:  # a few runs: LAPACK's Cholesky (dpotrf) run by run is the cheapest test
-        return np.array([_potrf(a, lower=1, clean=0)[1] == 0 for a in A], dtype=bool)
+    if n == 2 and rel_tol == 0.0:
+        return (A[:, 0, 0] > 0) & (A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0] > 0)
     W = np.array(A, dtype=float, copy=True)
+    if rel_tol:
+        diag = np.einsum("bii->bi", W)  # a writable view of the diagonals
+        diag += rel_tol * np.abs(diag).max(axis=1, initial=0.0)[:, None]
     ok = np.ones(A.shape[0], dtype=bool)
-    for j in range(n):
-        d = W[:, j, j]
-        ok &= d > 0
-        if j + 1 < n:
-            safe = np.where(d > 0, d, 1.0)
-            col = W[:, j + 1 :, j] / safe[:, None]
-            W[:, j + 1 :, j + 1 :] -= col[:, :, None] * W[:, None, j, j + 1 :]
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        for j in range(n):
+            d = W[:, j, j]
+            ok &= d > 0
+            if j + 1 < n:
+                safe = np.where(d > 0, d, 1.0)
+                col = W[:, j + 1 :, j] / safe[:, None]
+                W[:, j + 1 :, j + 1 :] -= col[:, :, None] * W[:, None, j, j + 1 :]
     return ok
+
+
+def solve_each(A: np.ndarray, Bm: np.ndarray) -> np.ndarray:
+    """``A_b⁻¹ B_b`` for a batch (B, m, m), (B, m, k); NaN for a run whose ``A_b`` is singular (no exception,
+    so one degenerate run cannot stop the batch)."""
+    try:
+        return np.linalg.solve(A, Bm)
+    except np.linalg.LinAlgError:
+        out = np.full(np.broadcast_shapes(A.shape[:-1], Bm.shape[:-2] + (A.shape[-1],)) + Bm.shape[-1:], np.nan)
+        for b in range(A.shape[0]):
+            try:
+                out[b] = np.linalg.solve(A[b], Bm[b])
+            except np.linalg.LinAlgError:
+                pass
+        return out
 
 
 def as_covariance(value, n: int, field: str, *, strict: bool = True) -> np.ndarray:
@@ -60,6 +61,8 @@ def as_covariance(value, n: int, field: str, *, strict: bool = True) -> np.ndarr
 
     ``strict`` requires positive definite; raises :class:`ConfigError` naming ``field`` otherwise.
     """
+    if isinstance(value, (bool, np.bool_)):
+        raise ConfigError(field, value, f"must be a number, a length-{n} diagonal or an {n}x{n} matrix")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -20,18 +20,19 @@ Jacobian blocks (all batched, ``M = D⁻¹``)::
 
 With ``D11 = a + 2 b cos θ2``, ``D12 = c + b cos θ2``, ``D22 = c`` and ``h = −b sin θ2`` (D2),
 ``C θ̇ = h [2 θ̇1 θ̇2 + θ̇2², −θ̇1²]``. Tested against central finite differences.
-The element formulas are written once, :func:`fdd_ftc.kernels.ekf_step.acc_terms`, and serve Python floats,
-numpy arrays and the compiled filter step alike.
+The element formulas are written once, :func:`fdd_ftc.kernels.ekf_step.acc_terms`, and serve numpy arrays
+(this module, the filters' reference path) and the compiled filter step alike.
 
 A model exposes ``n`` (state size), ``n_meas`` (the measurement picks the first ``n_meas`` states,
-``H = [I 0]``, D4), ``augmented``, and ``predict(x, u) -> (x_next, F)`` computing the next state and the
-Jacobian at ``(x, u)`` in one pass. :class:`LinearModel` satisfies the same interface (tests).
+``H = [I 0]``, D4), ``augmented`` (then the last ``n_meas`` states are the fault parameters ρ, one per
+actuator), optionally ``n_input`` (columns of u), and ``predict(x, u) -> (x_next, F)`` computing the next
+state and the Jacobian at ``(x, u)`` in one pass, for a batch. :class:`LinearModel` satisfies the same
+interface (tests); any other model with it (e.g. a 6-joint arm) runs on the filters' numpy path.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,21 +41,6 @@ from ..errors import ConfigError
 from ..kernels.ekf_step import acc_terms
 from ..params import ArmParams
 from ..plant import arm_constants
-
-
-SCALAR_BATCH = 8  # up to this many runs the model is evaluated with Python floats, run by run
-
-
-def _acc_terms(q1, q2, w1, w2, u1, u2, r1, r2, sin, cos, consts):
-    """Element formulas of ``θ̈`` and its partial derivatives (see the module docstring).
-
-    Works on Python floats (``math.sin``; the fast path for one run) and on numpy arrays (``np.sin``; a
-    batch). The arithmetic is :func:`fdd_ftc.kernels.ekf_step.acc_terms`, one definition shared with the
-    compiled filter. Returns ``(acc1, acc2, dq (4), dw (4), dr (4))``, the 2x2 blocks row-major.
-    """
-    return acc_terms(
-        w1, w2, u1, u2, r1, r2, sin(q1), cos(q1), sin(q2), cos(q2), sin(q1 + q2), cos(q1 + q2), consts
-    )
 
 
 @dataclass(frozen=True)
@@ -66,7 +52,7 @@ class ArmEulerModel:
     augmented: bool = False
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.Te, (int, float)) and np.isfinite(self.Te) and self.Te > 0):
+        if isinstance(self.Te, bool) or not (isinstance(self.Te, (int, float)) and np.isfinite(self.Te) and self.Te > 0):
             raise ConfigError("filter.Te", self.Te, "sample period must be a finite number > 0 s")
 
     @property
@@ -74,36 +60,22 @@ class ArmEulerModel:
         return 6 if self.augmented else 4
 
     n_meas = 2
+    n_input = 2
 
     def predict(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(f_d(x, u), ∂f_d/∂x)`` for a batch: x (B, n), u (B, 2) -> (B, n), (B, n, n).
 
         ``F = I + Te ∂ẋ/∂x``: rows θ get ``Te`` on their θ̇ column, rows θ̇ get ``Te ∂θ̈/∂(θ, θ̇, ρ)``,
-        rows ρ are the identity (Eq. 17). Up to ``SCALAR_BATCH`` runs are computed with Python floats.
+        rows ρ are the identity (Eq. 17).
         """
         Te = self.Te
         B = x.shape[0]
         aug = self.augmented
-        if B <= SCALAR_BATCH:  # a few runs: Python floats per run beat ~100 tiny numpy operations
-            rows_x, rows_F = [], []
-            for xs, us in zip(x.tolist(), u.tolist()):
-                r1, r2 = (xs[4], xs[5]) if aug else (0.0, 0.0)
-                acc1, acc2, dq, dw, dr = _acc_terms(*xs[:4], us[0], us[1], r1, r2, math.sin, math.cos, self._consts)
-                rows_x.append([xs[0] + Te * xs[2], xs[1] + Te * xs[3], xs[2] + Te * acc1, xs[3] + Te * acc2, *xs[4:]])
-                row3 = [Te * dq[0], Te * dq[1], 1.0 + Te * dw[0], Te * dw[1]]
-                row4 = [Te * dq[2], Te * dq[3], Te * dw[2], 1.0 + Te * dw[3]]
-                if aug:
-                    rows_F.append([
-                        [1.0, 0.0, Te, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, Te, 0.0, 0.0],
-                        [*row3, Te * dr[0], Te * dr[1]], [*row4, Te * dr[2], Te * dr[3]],
-                        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-                    ])
-                else:
-                    rows_F.append([[1.0, 0.0, Te, 0.0], [0.0, 1.0, 0.0, Te], row3, row4])
-            return np.array(rows_x), np.array(rows_F)
         r1, r2 = (x[:, 4], x[:, 5]) if aug else (0.0, 0.0)
-        acc1, acc2, dq, dw, dr = _acc_terms(
-            x[:, 0], x[:, 1], x[:, 2], x[:, 3], u[:, 0], u[:, 1], r1, r2, np.sin, np.cos, self._consts
+        q1, q2 = x[:, 0], x[:, 1]
+        acc1, acc2, dq, dw, dr = acc_terms(
+            x[:, 2], x[:, 3], u[:, 0], u[:, 1], r1, r2, np.sin(q1), np.cos(q1), np.sin(q2), np.cos(q2),
+            np.sin(q1 + q2), np.cos(q1 + q2), self._consts,
         )
         x_next = x.copy()
         x_next[:, 0:2] += Te * x[:, 2:4]  # θ_{k+1} = θ_k + Te θ̇_k
@@ -140,6 +112,11 @@ class LinearModel:
     @property
     def n(self) -> int:
         return int(np.asarray(self.A).shape[0])
+
+    @property
+    def n_input(self) -> int | None:
+        """Columns of ``u`` the model reads (None without ``G``: u is ignored)."""
+        return None if self.G is None else int(np.asarray(self.G).shape[1])
 
     def predict(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         A = np.asarray(self.A, dtype=float)
