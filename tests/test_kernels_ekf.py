@@ -1,5 +1,6 @@
 """The compiled filter step (`fdd_ftc.kernels.ekf_step`) against its numpy definition
-(`AdaptiveEKF.step_reference`), for every filter kind, guard variant and adaptation mode.
+(`AdaptiveEKF.step_reference`), for every filter kind, every reading of Algorithm 2 / Eq. 15 (guard,
+guard_trigger, q_shape; D25/D26) and adaptation mode.
 
 The two run the same arithmetic in a different order, so they agree to round-off per step; the test runs
 many steps on noisy arm data with large initial errors, which exercises the Eq. 15 guard on most runs.
@@ -25,19 +26,26 @@ def _inputs(seed=0):
     return u, y
 
 
-STATE = ("x", "P", "Q", "R", "innovation", "guard_r", "guard_q", "guard_r_count", "guard_q_count")
-
-
-@pytest.mark.parametrize(
-    "name,guard,adapt",
-    [("ekf", "printed", "qr"), ("aekf", "printed", "qr"), ("a_ekf", "printed", "qr"), ("a_aekf", "printed", "qr"),
-     ("a_aekf", "biased", "qr"), ("a_aekf", "off", "qr"), ("a_aekf", "printed", "r"), ("a_ekf", "biased", "q")],
+STATE = ("x", "P", "Q", "R", "innovation", "nis", "guard_r", "guard_q", "guard_r_count", "guard_q_count", "updates",
+         "diverged_k")
+N_FLOAT = 6  # STATE[:N_FLOAT] are compared to round-off, the rest exactly
+GUARDS = ("printed", "biased", "off", "forgetting_abs", "forgetting_max", "eig_clip")
+CASES = (
+    [("ekf", "printed", "not_pd", "full", "qr"), ("aekf", "printed", "not_pd", "full", "qr"),
+     ("a_aekf", "printed", "not_pd", "full", "r"), ("a_ekf", "biased", "not_pd", "full", "q")]
+    + [("a_aekf", g, t, "full", "qr") for g in GUARDS for t in ("not_pd", "neg_diag")]
+    + [(f, g, "not_pd", q, "qr") for f in ("a_ekf", "a_aekf") for g in GUARDS for q in ("diagonal", "velocity")]
+    + [("a_ekf", g, "neg_diag", "full", "qr") for g in GUARDS]
 )
-def test_compiled_step_matches_numpy_reference(name, guard, adapt):
+
+
+@pytest.mark.parametrize("name,guard,trigger,q_shape,adapt", CASES)
+def test_compiled_step_matches_numpy_reference(name, guard, trigger, q_shape, adapt):
     """Step by step from the same state: before each step the reference filter is set to the compiled
-    filter's state, so round-off differences cannot grow over the run (the unguarded filter diverges)."""
+    filter's state, so round-off differences cannot grow over the run (the unguarded filter diverges).
+    Agreement to 1e-12 relative to the largest entry of each array."""
     u, y = _inputs()
-    settings = dict(guard=guard, adapt=adapt, Q0=1e-6, R0=1e-4)
+    settings = dict(guard=guard, guard_trigger=trigger, q_shape=q_shape, adapt=adapt, Q0=1e-6, R0=1e-4)
     fast, ref = make_filter(name, **settings), make_filter(name, **settings)
     fast.reset(B)
     ref.reset(B)
@@ -48,14 +56,16 @@ def test_compiled_step_matches_numpy_reference(name, guard, adapt):
         ref.k = fast.k
         fast.step(u[k], y[k])
         ref.step_reference(u[k], y[k])
-        for attr in STATE[:5]:
+        for attr in STATE[:N_FLOAT]:
             a, b = getattr(fast, attr), getattr(ref, attr)
             finite = np.isfinite(b)
             assert np.array_equal(finite, np.isfinite(a)), f"{attr} at step {k}: non-finite entries differ"
-            scale = max(1.0, float(np.max(np.abs(b[finite]), initial=0.0)))
-            np.testing.assert_allclose(a[finite], b[finite], rtol=1e-10, atol=1e-12 * scale,
-                                       err_msg=f"{attr} at step {k}")
-        for attr in STATE[5:]:
+            # relative to the array's largest entry; Q̂, R̂ are formed from differences of O(P) terms
+            # (U_Q = K ξ ξᵀ Kᵀ + P⁺ − F P⁺ Fᵀ), so the covariances share the scale of the largest of them
+            group = ("P", "Q", "R") if attr in ("P", "Q", "R") else (attr,)
+            scale = max(float(np.nanmax(np.abs(getattr(ref, g)), initial=0.0)) for g in group)
+            np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale, err_msg=f"{attr} at step {k}")
+        for attr in STATE[N_FLOAT:]:
             np.testing.assert_array_equal(getattr(fast, attr), getattr(ref, attr), err_msg=f"{attr} at step {k}")
         guarded += int(fast.guard_r.sum() + fast.guard_q.sum())
     if name.startswith("a_") and guard != "off":
