@@ -27,8 +27,10 @@ Readings of Algorithm 2 / Eq. 15 (SPEC §7, D25, D26), all settings; the default
   ``(1 − Γ_k) X̂_{k−1} + Γ_k v vᵀ`` with v = ξ_k (R̂), K_k ξ_k (Q̂), or X̂_{k−1} when that is not positive
   definite either (e.g. at Γ_1 = 1); ``"forgetting_abs"`` ``(1 − Γ_k) X̂_{k−1} + Γ_k diag(|diag U|)``;
   ``"forgetting_max"`` ``(1 − Γ_k) X̂_{k−1} + Γ_k diag(max(diag U, floor))``; ``"eig_clip"`` the update
-  projected onto the nearest matrix ⪰ floor·I (Frobenius norm: symmetric eigen-decomposition, eigenvalues
-  clipped at the floor); ``"off"`` the plain update always.
+  projected onto the nearest matrix ⪰ f·I (Frobenius norm: symmetric eigen-decomposition, eigenvalues
+  clipped at f = max(floor, 1e-12 λ_max); decision: the relative part, ``EIG_CLIP_REL``, keeps the result
+  positive definite in floating point, which the paper's floor 1e-20 next to eigenvalues ~10 does not);
+  ``"off"`` the plain update always.
 - ``guard_trigger``: ``"not_pd"`` (default; the pivots of a batched LDLᵀ, :func:`is_positive_definite`) or
   ``"neg_diag"`` (a diagonal entry < 0 or NaN).
 - ``guard_floor`` (decision): None (default) takes, per estimate, the diagonal of its initial value (R̂0,
@@ -83,7 +85,7 @@ import numpy as np
 from .. import kernels
 from ..blocks import EstimateOutput
 from ..errors import ConfigError
-from ..kernels.ekf_step import GUARD_CODES, TRIGGER_CODES, ekf_steps, output_layout
+from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, TRIGGER_CODES, ekf_steps, output_layout
 from ..params import ArmParams
 from .linalg import as_covariance, is_positive_definite, solve_each, sym
 from .models import ArmEulerModel
@@ -574,7 +576,8 @@ class AdaptiveEKF:
                 ok = fired & np.isfinite(new).all(axis=(1, 2))
                 if ok.any():
                     w, V = np.linalg.eigh(new[ok])
-                    fb[ok] = sym((V * np.maximum(w, eig_floor)[:, None, :]) @ np.swapaxes(V, 1, 2))
+                    f = np.maximum(eig_floor, EIG_CLIP_REL * w[:, -1:])  # max(floor, EIG_CLIP_REL λ_max) (decision)
+                    fb[ok] = sym((V * np.maximum(w, f)[:, None, :]) @ np.swapaxes(V, 1, 2))
             fb = shape(fb)
         return np.where(fired[:, None, None], fb, new), fired
 

@@ -37,7 +37,8 @@ det > 0`` for 2x2) or has a negative diagonal entry (``TRIGGER_NEG_DIAG``); the 
     GUARD_BIASED          (1 − Γ_k) X̂_{k−1} + Γ_k v vᵀ, v = ξ (R̂), K ξ (Q̂); X̂_{k−1} if that is not PD either
     GUARD_FORGETTING_ABS  (1 − Γ_k) X̂_{k−1} + Γ_k diag(|diag U|)
     GUARD_FORGETTING_MAX  (1 − Γ_k) X̂_{k−1} + Γ_k diag(max(diag U, floor))
-    GUARD_EIG_CLIP        V max(Λ, floor_eig) Vᵀ, symmetrised, for the update's V Λ Vᵀ (nearest matrix ⪰ floor_eig I)
+    GUARD_EIG_CLIP        V max(Λ, f) Vᵀ, symmetrised, for the update's V Λ Vᵀ (nearest matrix ⪰ f I),
+                          f = max(floor_eig, EIG_CLIP_REL · max Λ)
 
 GUARD_OFF keeps the plain update. Every guarded update sets the run's flag and adds one to its count. A
 fixed-noise filter (EKF, AEKF) clears the flags.
@@ -68,6 +69,9 @@ GUARD_CODES = {"printed": GUARD_PRINTED, "biased": GUARD_BIASED, "off": GUARD_OF
                "forgetting_abs": GUARD_FORGETTING_ABS, "forgetting_max": GUARD_FORGETTING_MAX, "eig_clip": GUARD_EIG_CLIP}
 TRIGGER_NOT_PD, TRIGGER_NEG_DIAG = 0, 1
 TRIGGER_CODES = {"not_pd": TRIGGER_NOT_PD, "neg_diag": TRIGGER_NEG_DIAG}
+# GUARD_EIG_CLIP clips at max(floor_eig, EIG_CLIP_REL · λ_max) (decision: a floor far below round-off of the
+# largest eigenvalue, as the paper's 1e-20 next to O(1) entries, gives a matrix PD in exact arithmetic only)
+EIG_CLIP_REL = 1e-12
 
 # The packed per-sample output, in this order (widths in units of n = state size, m = measurement size)
 OUTPUT_FIELDS = ("x", "q_hat_diag", "r_hat_diag", "p_diag", "innovation", "nis", "guard_r", "guard_q")
@@ -168,9 +172,11 @@ def _shape(X, X0, M):
 
 @njit(cache=True, error_model="numpy")
 def _eig_clip(X, floor):
-    """``X ← sym(V max(Λ, floor) Vᵀ)`` for ``X = V Λ Vᵀ`` (finite X only; the caller checks)."""
+    """``X ← sym(V max(Λ, f) Vᵀ)`` for ``X = V Λ Vᵀ``, ``f = max(floor, EIG_CLIP_REL · max Λ)`` (finite X only;
+    the caller checks)."""
     w, V = np.linalg.eigh(X)
     k = X.shape[0]
+    floor = max(floor, EIG_CLIP_REL * w[k - 1])  # eigh: ascending eigenvalues
     for r in range(k):
         for c in range(k):
             s = 0.0
