@@ -248,11 +248,12 @@ def _floors(guard_floor, X0: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 class Prediction(NamedTuple):
-    """The time update of every run: ``x̂⁻`` (B, n), ``P⁻`` (B, n, n) and ``F P⁺ Fᵀ`` (B, n, n)."""
+    """The time update of every run: ``x̂⁻`` (B, n), ``P⁻`` (B, n, n), ``F P⁺ Fᵀ`` (B, n, n) and ``F`` (B, n, n)."""
 
     x_prior: np.ndarray
     P_prior: np.ndarray
     FPFt: np.ndarray
+    F: np.ndarray
 
 
 class Update(NamedTuple):
@@ -491,7 +492,7 @@ class AdaptiveEKF:
             x_prior, F = self.model.predict(self.x, u)
             FPFt = sym(F @ self.P @ np.swapaxes(F, 1, 2))  # F_{k−1} P⁺_{k−1} F_{k−1}ᵀ, symmetrised (D11)
             P_prior = FPFt + self.Q
-        return Prediction(x_prior, P_prior, FPFt)
+        return Prediction(x_prior, P_prior, FPFt, F)
 
     def update_reference(self, pred: Prediction, y: np.ndarray) -> Update:
         """Measurement update (step 4; predict only where ``y`` has a NaN), noise adaptation (step 6) and the
