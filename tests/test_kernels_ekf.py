@@ -90,6 +90,29 @@ def test_block_output_is_the_same_on_both_paths(monkeypatch):
             np.testing.assert_allclose(a.extras[key], b.extras[key], rtol=1e-9, atol=1e-12, err_msg=key)
 
 
+@pytest.mark.parametrize("name", ["a_ekf", "a_aekf"])
+def test_the_kernel_packs_every_column_of_the_one_layout(monkeypatch, name):
+    """`AdaptiveEKF.run`'s packed rows (kernel) against the numpy path, column by column of ``columns``: the
+    kernel writes each quantity where `fdd_ftc.estimation.ekf.output_layout` puts it."""
+    from fdd_ftc.estimation.ekf import OUTPUT_FIELDS
+
+    u, y = _inputs(4)
+    u, y = np.swapaxes(u, 0, 1)[:, :80], np.swapaxes(y, 0, 1)[:, :80].copy()
+    y[1, 30:33] = np.nan  # dropouts: NaN innovation and NIS columns
+    rows = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        f = make_filter(name, Q0=1e-6, R0=1e-4)
+        rows[enabled] = f.run(u, y)
+    assert set(f.columns) == set(OUTPUT_FIELDS) and f.width == rows[True].shape[-1]
+    assert sorted((c.start, c.stop) for c in f.columns.values())[-1][1] == f.width
+    for key, cols in f.columns.items():
+        a, b = rows[True][..., cols], rows[False][..., cols]
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=key)
+        fin = ~np.isnan(b)
+        np.testing.assert_allclose(a[fin], b[fin], rtol=1e-6, atol=1e-12, err_msg=key)
+
+
 def test_outputs_are_not_overwritten_by_later_steps():
     u, y = _inputs(2)
     f = make_filter("a_aekf")

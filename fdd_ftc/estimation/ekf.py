@@ -85,7 +85,7 @@ import numpy as np
 from .. import kernels
 from ..blocks import EstimateOutput
 from ..errors import ConfigError
-from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, TRIGGER_CODES, ekf_steps, output_layout
+from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_steps
 from ..params import ArmParams
 from .linalg import as_covariance, is_positive_definite, solve_each, sym
 from .models import ArmEulerModel
@@ -105,6 +105,21 @@ ADAPT = ("qr", "r", "q")
 BLOCK_EXTRAS = ("q_hat_diag", "r_hat_diag", "p_diag", "innovation", "guard_r", "guard_q", "guard_r_count", "guard_q_count")
 EXTRA_NAMES = BLOCK_EXTRAS + ("nis",)
 DIVERGENCE_TOL = 1e-12  # τ of the divergence test (module docstring)
+
+
+# The packed per-sample output of the filters (AdaptiveEKF.run, the compiled kernel, the block): one row per
+# sample, these quantities in this order, widths in n (states) and m (measurements). The one definition.
+OUTPUT_FIELDS = ("x", "q_hat_diag", "r_hat_diag", "p_diag", "innovation", "nis", "guard_r", "guard_q")
+
+
+def output_layout(n: int, m: int) -> tuple[dict[str, slice], int]:
+    """``(slice of each OUTPUT_FIELDS quantity in a packed row, row width)``."""
+    widths = {"x": n, "q_hat_diag": n, "r_hat_diag": m, "p_diag": n, "innovation": m, "nis": 1, "guard_r": 1, "guard_q": 1}
+    cols, start = {}, 0
+    for key in OUTPUT_FIELDS:
+        cols[key] = slice(start, start + widths[key])
+        start += widths[key]
+    return cols, start
 
 
 def _choice(field_name: str, value, options: tuple[str, ...]) -> str:
@@ -323,7 +338,7 @@ class AdaptiveEKF:
         self._floor_r, self._eig_r = _floors(guard_floor, self.R0)
         self._floor_q, self._eig_q = _floors(guard_floor, self.Q0)
         self._gtab = np.array([np.nan])  # Γ_i at index i (Γ_0 undefined), extended on demand
-        self._cols, offsets, self._width = output_layout(n, m)
+        self._cols, self._width = output_layout(n, m)
         self._extra_cols = tuple((k, self._cols.get(k)) for k in self.block_extras)
         self._no_out = np.empty((0, 1, self._width))
         self._kernel = None
@@ -335,7 +350,7 @@ class AdaptiveEKF:
                 icfg=np.array([self.augmented, self.adaptive, "r" in adapt, "q" in adapt, GUARD_CODES[guard],
                                TRIGGER_CODES[guard_trigger], shaped], dtype=np.int64),
                 fixed=np.ascontiguousarray(np.stack([self.Q0, self._q_mask if shaped else np.ones((n, n))])),
-                cols=offsets,
+                cols=np.array([self._cols[key].start for key in KERNEL_COLUMNS], dtype=np.int64),  # the kernel's offsets
             )
         self.batch = 0
         self.reset(1)
@@ -380,7 +395,7 @@ class AdaptiveEKF:
 
     @property
     def columns(self) -> dict[str, slice]:
-        """Where each quantity sits in a packed row (:meth:`run`; `fdd_ftc.kernels.ekf_step.output_layout`)."""
+        """Where each quantity sits in a packed row (:meth:`run`; :func:`output_layout`)."""
         return dict(self._cols)
 
     @property
@@ -519,7 +534,7 @@ class AdaptiveEKF:
         self.updates = self.updates + upd
         self.guard_r = np.zeros(B, dtype=bool)
         self.guard_q = np.zeros(B, dtype=bool)
-        if self.adaptive and upd.any():
+        if self.adaptive:
             self._adapt_reference(np.flatnonzero(upd), xi, dx, HPHt, pred.FPFt)
         self._stop_diverged(alive)
         return Update(K=K, S=S, innovation=self.innovation.copy())
@@ -558,8 +573,6 @@ class AdaptiveEKF:
                 fired = ~is_positive_definite(new)
             else:
                 fired = ~(np.diagonal(new, axis1=1, axis2=2) >= 0).all(axis=1)
-            if not fired.any():
-                return new, fired
             k = X.shape[-1]
             if self.guard == "printed":  # Eq. 15 as printed
                 fb = X + g * T
@@ -589,8 +602,6 @@ class AdaptiveEKF:
             ok &= np.isfinite(self.Q).all(axis=(1, 2)) & np.isfinite(self.R).all(axis=(1, 2))
         ok &= is_positive_definite(np.where(ok[:, None, None], self.P, 1.0), DIVERGENCE_TOL)
         bad = alive & ~ok
-        if not bad.any():
-            return
         self.diverged_k = np.where(bad, self.k, self.diverged_k)
         self.guard_r_count = self.guard_r_count - (self.guard_r & bad)
         self.guard_q_count = self.guard_q_count - (self.guard_q & bad)

@@ -53,8 +53,9 @@ random walk ``ρ_{k+1} = ρ_k`` (Eq. 17) for the augmented one; ``F = I + Te ∂
 ``θ̈`` and its derivatives are :func:`acc_terms`, one definition shared with the numpy model (it is kept
 in this file because numba's on-disk cache only notices edits to the compiled function's own file).
 
-Outputs: sample ``k0 + j`` of run b goes to ``out[b, io0 + j]`` in the packed layout of :func:`output_layout`
-(the one definition of where each quantity sits; ``cols`` holds its column offsets in ``OUTPUT_FIELDS`` order).
+Outputs: sample ``k0 + j`` of run b goes to ``out[b, io0 + j]`` in the packed layout of
+`fdd_ftc.estimation.ekf.output_layout` (the one definition of where each quantity sits; ``cols`` holds the
+start columns of the quantities in ``KERNEL_COLUMNS`` order; a vector quantity's entries are consecutive).
 """
 
 from __future__ import annotations
@@ -73,22 +74,14 @@ TRIGGER_CODES = {"not_pd": TRIGGER_NOT_PD, "neg_diag": TRIGGER_NEG_DIAG}
 # largest eigenvalue, as the paper's 1e-20 next to O(1) entries, gives a matrix PD in exact arithmetic only)
 EIG_CLIP_REL = 1e-12
 
-# The packed per-sample output, in this order (widths in units of n = state size, m = measurement size)
-OUTPUT_FIELDS = ("x", "q_hat_diag", "r_hat_diag", "p_diag", "innovation", "nis", "guard_r", "guard_q")
-C_X, C_Q, C_R, C_P, C_XI, C_NIS, C_GR, C_GQ = range(len(OUTPUT_FIELDS))
+# The packed per-sample output: its layout (order and widths) is defined once, by
+# `fdd_ftc.estimation.ekf.output_layout`; ekf_steps receives the start column of each quantity it writes in
+# `cols`, in this order (the kernel's own argument convention, not a layout)
+KERNEL_COLUMNS = ("x", "q_hat_diag", "r_hat_diag", "p_diag", "innovation", "nis", "guard_r", "guard_q")
+C_X, C_Q, C_R, C_P, C_XI, C_NIS, C_GR, C_GQ = range(len(KERNEL_COLUMNS))
 # icfg entries (int64) and fcfg entries (float64) of ekf_steps
 I_AUG, I_ADAPTIVE, I_ADAPT_R, I_ADAPT_Q, I_GUARD, I_TRIGGER, I_SHAPED = range(7)
 F_TE, F_TAU, F_EIG_R, F_EIG_Q, F_FLOOR_R = 5, 6, 7, 8, 9  # fcfg[0:5] are the arm constants (D2)
-
-
-def output_layout(n: int, m: int) -> tuple[dict[str, slice], np.ndarray, int]:
-    """``(slices by name, column offsets (int64, OUTPUT_FIELDS order), width)`` of the packed output."""
-    widths = {"x": n, "q_hat_diag": n, "r_hat_diag": m, "p_diag": n, "innovation": m, "nis": 1, "guard_r": 1, "guard_q": 1}
-    cols, start = {}, 0
-    for key in OUTPUT_FIELDS:
-        cols[key] = slice(start, start + widths[key])
-        start += widths[key]
-    return cols, np.array([cols[k].start for k in OUTPUT_FIELDS], dtype=np.int64), start
 
 
 def acc_terms(w1, w2, u1, u2, r1, r2, s1, c1, s2, c2, s12, c12, consts):
