@@ -241,116 +241,6 @@ def _adapt(X, U, T, v, g, guard, trigger, floor, eig_floor, X0, M, shaped, Xn, W
 
 
 @njit(cache=True, error_model="numpy")
-def _step(b, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, ub, yb, consts, Te, augmented,
-          adapt_r, adapt_q, guard, trigger, shaped, eig_r, eig_q, floor_r, floor_q, gtab, Q0, M,
-          F, FP, FPFt, Pp, AP, Pn, Qn, Uq, W, Rn, Ur, W2, K, KR, xp, dx, xiv):
-    """One sample of run b (module docstring); the trailing arguments are scratch."""
-    n = x.shape[1]
-    # -- time update (Algorithm 1 step 3): Euler model and its Jacobian (D3, Eqs. 16-19) --
-    q1, q2, w1, w2 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
-    r1, r2 = (x[b, 4], x[b, 5]) if augmented else (0.0, 0.0)
-    acc1, acc2, dq, dw, dr = _acc_terms(
-        w1, w2, ub[0], ub[1], r1, r2, math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2),
-        math.sin(q1 + q2), math.cos(q1 + q2), consts,
-    )
-    xp[0] = q1 + Te * w1
-    xp[1] = q2 + Te * w2
-    xp[2] = w1 + Te * acc1
-    xp[3] = w2 + Te * acc2
-    for j in range(4, n):
-        xp[j] = x[b, j]  # ρ_{k+1} = ρ_k (Eq. 17)
-    F[2, 0], F[2, 1], F[3, 0], F[3, 1] = Te * dq[0], Te * dq[1], Te * dq[2], Te * dq[3]
-    F[2, 2], F[2, 3], F[3, 2], F[3, 3] = Te * dw[0] + 1.0, Te * dw[1], Te * dw[2], Te * dw[3] + 1.0
-    if augmented:
-        F[2, 4], F[2, 5], F[3, 4], F[3, 5] = Te * dr[0], Te * dr[1], Te * dr[2], Te * dr[3]
-    # F P Fᵀ symmetrised (D11), P⁻ = F P Fᵀ + Q̂. F = I but for F[0, 2] = F[1, 3] = Te and the θ̇ rows
-    # 2, 3: the products skip its exact zeros and ones (the same sums for finite P)
-    for c in range(n):
-        FP[0, c] = P[b, 0, c] + Te * P[b, 2, c]
-        FP[1, c] = P[b, 1, c] + Te * P[b, 3, c]
-        s2 = 0.0
-        s3 = 0.0
-        for l in range(n):
-            s2 += F[2, l] * P[b, l, c]
-            s3 += F[3, l] * P[b, l, c]
-        FP[2, c] = s2
-        FP[3, c] = s3
-        for r in range(4, n):
-            FP[r, c] = P[b, r, c]
-    for r in range(n):
-        Pn[r, 0] = FP[r, 0] + Te * FP[r, 2]
-        Pn[r, 1] = FP[r, 1] + Te * FP[r, 3]
-        s2 = 0.0
-        s3 = 0.0
-        for l in range(n):
-            s2 += FP[r, l] * F[2, l]
-            s3 += FP[r, l] * F[3, l]
-        Pn[r, 2] = s2
-        Pn[r, 3] = s3
-        for c in range(4, n):
-            Pn[r, c] = FP[r, c]
-    for r in range(n):
-        for c in range(n):
-            FPFt[r, c] = 0.5 * (Pn[r, c] + Pn[c, r])
-            Pp[r, c] = FPFt[r, c] + Q[b, r, c]
-    guard_r[b] = False
-    guard_q[b] = False
-    if not (yb[0] == yb[0] and yb[1] == yb[1]):  # dropout: predict only (no update, no adaptation)
-        for r in range(n):
-            x[b, r] = xp[r]
-            for c in range(n):
-                P[b, r, c] = Pp[r, c]
-        xi[b, 0], xi[b, 1] = np.nan, np.nan
-        nis[b] = np.nan
-        return
-    # -- measurement update (step 4), H = [I2 0]: H P⁻ Hᵀ = P⁻[:2, :2], P⁻ Hᵀ = P⁻[:, :2] --
-    s00, s01 = Pp[0, 0] + R[b, 0, 0], Pp[0, 1] + R[b, 0, 1]
-    s10, s11 = Pp[1, 0] + R[b, 1, 0], Pp[1, 1] + R[b, 1, 1]
-    det = s00 * s11 - s01 * s10
-    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det  # adj(S)/det(S)
-    xi0 = yb[0] - xp[0]  # innovation ξ_k
-    xi1 = yb[1] - xp[1]
-    nis[b] = xi0 * (i00 * xi0 + i01 * xi1) + xi1 * (i10 * xi0 + i11 * xi1)  # ξᵀ S⁻¹ ξ
-    for r in range(n):
-        K[r, 0] = Pp[r, 0] * i00 + Pp[r, 1] * i10
-        K[r, 1] = Pp[r, 0] * i01 + Pp[r, 1] * i11
-        dx[r] = K[r, 0] * xi0 + K[r, 1] * xi1  # K_k ξ_k
-        KR[r, 0] = K[r, 0] * R[b, 0, 0] + K[r, 1] * R[b, 1, 0]
-        KR[r, 1] = K[r, 0] * R[b, 0, 1] + K[r, 1] * R[b, 1, 1]
-    # Joseph form (D9/D11) with A = I − K H: A P⁻ = P⁻ − K P⁻[:2, :], A P⁻ Aᵀ = A P⁻ − (A P⁻)[:, :2] Kᵀ
-    for r in range(n):
-        for c in range(n):
-            AP[r, c] = Pp[r, c] - (K[r, 0] * Pp[0, c] + K[r, 1] * Pp[1, c])
-    for r in range(n):
-        for c in range(n):
-            Pn[r, c] = AP[r, c] - (AP[r, 0] * K[c, 0] + AP[r, 1] * K[c, 1]) + (KR[r, 0] * K[c, 0] + KR[r, 1] * K[c, 1])
-    for r in range(n):
-        x[b, r] = xp[r] + dx[r]
-        for c in range(n):
-            P[b, r, c] = 0.5 * (Pn[r, c] + Pn[c, r])  # P⁺_k, symmetrised
-    xi[b, 0], xi[b, 1] = xi0, xi1
-    updates[b] += 1
-    # -- noise adaptation (Algorithm 2 step 6) with the Eq. 15 guard (D26) and the shape of Q̂ (D25) --
-    if adapt_r or adapt_q:
-        g = gtab[updates[b]]
-        if adapt_r:
-            xiv[0], xiv[1] = xi0, xi1
-            for r in range(2):
-                for c in range(2):
-                    Ur[r, c] = xiv[r] * xiv[c] - Pp[r, c]  # ξ ξᵀ − H P⁻ Hᵀ
-            if _adapt(R[b], Ur, Pp[:2, :2], xiv, g, guard, trigger, floor_r, eig_r, Q0, M, False, Rn, W2):
-                guard_r[b] = True
-                count_r[b] += 1
-        if adapt_q:
-            for r in range(n):
-                for c in range(n):
-                    Uq[r, c] = dx[r] * dx[c] + P[b, r, c] - FPFt[r, c]  # K ξ ξᵀ Kᵀ + P⁺ − F P⁺_{k−1} Fᵀ
-            if _adapt(Q[b], Uq, FPFt, dx, g, guard, trigger, floor_q, eig_q, Q0, M, shaped, Qn, W):
-                guard_q[b] = True
-                count_q[b] += 1
-
-
-@njit(cache=True, error_model="numpy")
 def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
               u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0):
     """``nsteps`` samples of every run, in place (module docstring).
@@ -381,6 +271,7 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
     Rn = np.empty((2, 2))
     Ur = np.empty((2, 2))
     W2 = np.empty((2, 2))
+    HPH = np.empty((2, 2))  # H P⁻ Hᵀ, contiguous (a slice of Pp would compile _adapt for strided arrays)
     K = np.empty((n, 2))
     KR = np.empty((n, 2))
     xp = np.empty(n)
@@ -396,9 +287,111 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
     for b in range(B):
         for j in range(nsteps):
             if diverged[b] < 0:
-                _step(b, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, u[b, iu0 + j],
-                      y[b, iy0 + j], consts, Te, augmented, adapt_r, adapt_q, guard, trigger, shaped, eig_r, eig_q,
-                      floor_r, floor_q, gtab, Q0, M, F, FP, FPFt, Pp, AP, Pn, Qn, Uq, W, Rn, Ur, W2, K, KR, xp, dx, xiv)
+                ub = u[b, iu0 + j]
+                yb = y[b, iy0 + j]
+                # -- time update (Algorithm 1 step 3): Euler model and its Jacobian (D3, Eqs. 16-19) --
+                q1, q2, w1, w2 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
+                r1, r2 = (x[b, 4], x[b, 5]) if augmented else (0.0, 0.0)
+                acc1, acc2, dq, dw, dr = _acc_terms(
+                    w1, w2, ub[0], ub[1], r1, r2, math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2),
+                    math.sin(q1 + q2), math.cos(q1 + q2), consts,
+                )
+                xp[0] = q1 + Te * w1
+                xp[1] = q2 + Te * w2
+                xp[2] = w1 + Te * acc1
+                xp[3] = w2 + Te * acc2
+                for i in range(4, n):
+                    xp[i] = x[b, i]  # ρ_{k+1} = ρ_k (Eq. 17)
+                F[2, 0], F[2, 1], F[3, 0], F[3, 1] = Te * dq[0], Te * dq[1], Te * dq[2], Te * dq[3]
+                F[2, 2], F[2, 3], F[3, 2], F[3, 3] = Te * dw[0] + 1.0, Te * dw[1], Te * dw[2], Te * dw[3] + 1.0
+                if augmented:
+                    F[2, 4], F[2, 5], F[3, 4], F[3, 5] = Te * dr[0], Te * dr[1], Te * dr[2], Te * dr[3]
+                # F P Fᵀ symmetrised (D11), P⁻ = F P Fᵀ + Q̂. F = I but for F[0, 2] = F[1, 3] = Te and the θ̇ rows
+                # 2, 3: the products skip its exact zeros and ones (the same sums for finite P)
+                for c in range(n):
+                    FP[0, c] = P[b, 0, c] + Te * P[b, 2, c]
+                    FP[1, c] = P[b, 1, c] + Te * P[b, 3, c]
+                    s2 = 0.0
+                    s3 = 0.0
+                    for l in range(n):
+                        s2 += F[2, l] * P[b, l, c]
+                        s3 += F[3, l] * P[b, l, c]
+                    FP[2, c] = s2
+                    FP[3, c] = s3
+                    for r in range(4, n):
+                        FP[r, c] = P[b, r, c]
+                for r in range(n):
+                    Pn[r, 0] = FP[r, 0] + Te * FP[r, 2]
+                    Pn[r, 1] = FP[r, 1] + Te * FP[r, 3]
+                    s2 = 0.0
+                    s3 = 0.0
+                    for l in range(n):
+                        s2 += FP[r, l] * F[2, l]
+                        s3 += FP[r, l] * F[3, l]
+                    Pn[r, 2] = s2
+                    Pn[r, 3] = s3
+                    for c in range(4, n):
+                        Pn[r, c] = FP[r, c]
+                for r in range(n):
+                    for c in range(n):
+                        FPFt[r, c] = 0.5 * (Pn[r, c] + Pn[c, r])
+                        Pp[r, c] = FPFt[r, c] + Q[b, r, c]
+                guard_r[b] = False
+                guard_q[b] = False
+                if not (yb[0] == yb[0] and yb[1] == yb[1]):  # dropout: predict only (no update, no adaptation)
+                    for r in range(n):
+                        x[b, r] = xp[r]
+                        for c in range(n):
+                            P[b, r, c] = Pp[r, c]
+                    xi[b, 0], xi[b, 1] = np.nan, np.nan
+                    nis[b] = np.nan
+                else:
+                    # -- measurement update (step 4), H = [I2 0]: H P⁻ Hᵀ = P⁻[:2, :2], P⁻ Hᵀ = P⁻[:, :2] --
+                    s00, s01 = Pp[0, 0] + R[b, 0, 0], Pp[0, 1] + R[b, 0, 1]
+                    s10, s11 = Pp[1, 0] + R[b, 1, 0], Pp[1, 1] + R[b, 1, 1]
+                    det = s00 * s11 - s01 * s10
+                    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det  # adj(S)/det(S)
+                    xi0 = yb[0] - xp[0]  # innovation ξ_k
+                    xi1 = yb[1] - xp[1]
+                    nis[b] = xi0 * (i00 * xi0 + i01 * xi1) + xi1 * (i10 * xi0 + i11 * xi1)  # ξᵀ S⁻¹ ξ
+                    for r in range(n):
+                        K[r, 0] = Pp[r, 0] * i00 + Pp[r, 1] * i10
+                        K[r, 1] = Pp[r, 0] * i01 + Pp[r, 1] * i11
+                        dx[r] = K[r, 0] * xi0 + K[r, 1] * xi1  # K_k ξ_k
+                        KR[r, 0] = K[r, 0] * R[b, 0, 0] + K[r, 1] * R[b, 1, 0]
+                        KR[r, 1] = K[r, 0] * R[b, 0, 1] + K[r, 1] * R[b, 1, 1]
+                    # Joseph form (D9/D11) with A = I − K H: A P⁻ = P⁻ − K P⁻[:2, :], A P⁻ Aᵀ = A P⁻ − (A P⁻)[:, :2] Kᵀ
+                    for r in range(n):
+                        for c in range(n):
+                            AP[r, c] = Pp[r, c] - (K[r, 0] * Pp[0, c] + K[r, 1] * Pp[1, c])
+                    for r in range(n):
+                        for c in range(n):
+                            Pn[r, c] = AP[r, c] - (AP[r, 0] * K[c, 0] + AP[r, 1] * K[c, 1]) + (KR[r, 0] * K[c, 0] + KR[r, 1] * K[c, 1])
+                    for r in range(n):
+                        x[b, r] = xp[r] + dx[r]
+                        for c in range(n):
+                            P[b, r, c] = 0.5 * (Pn[r, c] + Pn[c, r])  # P⁺_k, symmetrised
+                    xi[b, 0], xi[b, 1] = xi0, xi1
+                    updates[b] += 1
+                    # -- noise adaptation (Algorithm 2 step 6) with the Eq. 15 guard (D26) and the shape of Q̂ (D25) --
+                    if adapt_r or adapt_q:
+                        g = gtab[updates[b]]
+                        if adapt_r:
+                            xiv[0], xiv[1] = xi0, xi1
+                            for r in range(2):
+                                for c in range(2):
+                                    Ur[r, c] = xiv[r] * xiv[c] - Pp[r, c]  # ξ ξᵀ − H P⁻ Hᵀ
+                            HPH[0, 0], HPH[0, 1], HPH[1, 0], HPH[1, 1] = Pp[0, 0], Pp[0, 1], Pp[1, 0], Pp[1, 1]
+                            if _adapt(R[b], Ur, HPH, xiv, g, guard, trigger, floor_r, eig_r, Q0, M, False, Rn, W2):
+                                guard_r[b] = True
+                                count_r[b] += 1
+                        if adapt_q:
+                            for r in range(n):
+                                for c in range(n):
+                                    Uq[r, c] = dx[r] * dx[c] + P[b, r, c] - FPFt[r, c]  # K ξ ξᵀ Kᵀ + P⁺ − F P⁺_{k−1} Fᵀ
+                            if _adapt(Q[b], Uq, FPFt, dx, g, guard, trigger, floor_q, eig_q, Q0, M, shaped, Qn, W):
+                                guard_q[b] = True
+                                count_q[b] += 1
                 # -- divergence (COMMON convention): non-finite state or covariance, or P not PD --
                 ok = True
                 pmax = 0.0
