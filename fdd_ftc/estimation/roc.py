@@ -169,7 +169,8 @@ def operating_point(t, rho_hat, rho_true, thresholds, events, *, label: str = ""
     delay, detected, isolated = (np.full((B, E), np.nan) for _ in range(3))
     far, tpr = np.full(2, np.nan), np.full(2, np.nan)
     if ok.any():
-        flags = threshold_flags(rho_hat[ok], thresholds)
+        # an infinite threshold (a filter that could not be calibrated, D12) never flags: the largest float stands in
+        flags = threshold_flags(rho_hat[ok], [v if np.isfinite(v) else np.finfo(float).max for v in thresholds])
         for i in range(2):
             far[i] = flags[:, neg[:, i], i].mean() if neg[:, i].any() else np.nan
             tpr[i] = flags[:, pos[:, i], i].mean() if pos[:, i].any() else np.nan

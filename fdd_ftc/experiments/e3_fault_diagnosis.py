@@ -38,6 +38,7 @@ from ..reports import Table
 from ..scenario import Scenario
 from .common import calibrated_thresholds, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
+from .roc_report import roc_claims, roc_results, roc_table
 
 PROFILES = {
     "quick": dict(horizon=12.0, seeds=3),  # calibration runs: common.CALIBRATION_PROFILES
@@ -276,6 +277,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         all_metrics[(f, "calibrated")] = m
 
     claims = e3_claims(all_metrics, calibrations, events, ctx.reading.settings("thresholds")["thresholds"])
+    # threshold-free diagnosis (issue 18): ROC/AUC and the decision at equal false-alarm rate, same runs
+    rocs = roc_results(t, {f: res.rho_hat for f, res in results.items()}, sim.rho, events, seed=ctx.base_seed,
+                       fixed={f: {"paper Th": PAPER_THRESHOLDS, "calibrated Th": calibrations[f].thresholds} for f in results})
+    claims += roc_claims("e3", rocs, events, Te=sc.Te)
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)
@@ -283,7 +288,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
         rec.blueprint(blueprint())
-    tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations)]
+    tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations),
+              roc_table("e3_fdd_roc", "E3: fault diagnosis without a chosen threshold (ROC of |ρ̂i|, AEKF vs A-AEKF)", rocs, events)]
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds)
