@@ -36,6 +36,10 @@ CRITERIA = {
     "e3-a-aekf-identifies": _identifies("a_aekf"),
     "e3-aekf-fails": f"not ({_identifies('aekf')})",
     "e3-calibrated": f"({_identifies('a_aekf_cal')}) and not ({_identifies('aekf_cal')})",
+    "e3-roc-auc": "all(a_aekf_finite == 1) and all(aekf_finite == 1) and all(a_aekf_auc > aekf_auc) and all(auc_diff_low > 0)",
+    "e3-roc-faster-1pct": "all(a_aekf_finite == 1) and all(aekf_finite == 1) and all(a_aekf_tpr >= aekf_tpr) and "
+                          + " and ".join(f"all(a_aekf_f{e}_delay < aekf_f{e}_delay) and all(a_aekf_f{e}_isolation >= aekf_f{e}_isolation)"
+                                         for e in (1, 2)),
     "e4-chattering-law": "all(ntsc_tv <= 1.5) and all(smc_tv >= 5)",
     "e4-chattering-noisy": "all(ntsc_tv <= 1.5) and all(smc_tv >= 5)",
     "e4-accuracy": "all(ntsc_nominal <= smc_nominal) and all(ntsc_disturbance <= smc_disturbance)",
@@ -84,6 +88,20 @@ CASES = {
     "e3-aekf-fails": (_ident("aekf", False), _ident("aekf"), {**_ident("aekf"), "aekf_f1_size_error": nan}),
     "e3-calibrated": ({**_ident("a_aekf_cal"), **_ident("aekf_cal", False)}, {**_ident("a_aekf_cal"), **_ident("aekf_cal")},
                       {**_ident("a_aekf_cal"), **_ident("aekf_cal"), "aekf_cal_f2_delay": [0.2, nan]}),
+    "e3-roc-auc": (
+        {"a_aekf_finite": [1, 1, 1], "aekf_finite": [1, 1, 1], "a_aekf_auc": [0.99, 0.98], "aekf_auc": [0.9, 0.97], "auc_diff_low": [0.05, 0.001]},
+        {"a_aekf_finite": [1, 1, 1], "aekf_finite": [1, 1, 1], "a_aekf_auc": [0.99, 0.98], "aekf_auc": [0.9, 0.97], "auc_diff_low": [0.05, 0.0]},
+        {"a_aekf_finite": [1, nan, 1], "aekf_finite": [1, 1, 1], "a_aekf_auc": [0.99, 0.98], "aekf_auc": [0.9, 0.97], "auc_diff_low": [0.05, 0.001]}),
+    "e3-roc-faster-1pct": (
+        {"a_aekf_finite": [1, 1], "aekf_finite": [1, 1], "a_aekf_tpr": [0.9, 0.8], "aekf_tpr": [0.9, 0.7], "a_aekf_f1_delay": 0.1,
+         "aekf_f1_delay": float("inf"), "a_aekf_f2_delay": 0.2, "aekf_f2_delay": 0.21, "a_aekf_f1_isolation": 1.0,
+         "aekf_f1_isolation": 1.0, "a_aekf_f2_isolation": 1.0, "aekf_f2_isolation": 0.5},
+        {"a_aekf_finite": [1, 1], "aekf_finite": [1, 1], "a_aekf_tpr": [0.9, 0.8], "aekf_tpr": [0.9, 0.7], "a_aekf_f1_delay": 0.1,
+         "aekf_f1_delay": 0.2, "a_aekf_f2_delay": float("inf"), "aekf_f2_delay": float("inf"),  # both miss: not faster
+         "a_aekf_f1_isolation": 1.0, "aekf_f1_isolation": 1.0, "a_aekf_f2_isolation": 1.0, "aekf_f2_isolation": 0.5},
+        {"a_aekf_finite": [1, 1], "aekf_finite": [1, nan], "a_aekf_tpr": [0.9, 0.8], "aekf_tpr": [0.9, 0.7], "a_aekf_f1_delay": 0.1,
+         "aekf_f1_delay": 0.2, "a_aekf_f2_delay": 0.2, "aekf_f2_delay": 0.21, "a_aekf_f1_isolation": 1.0,
+         "aekf_f1_isolation": 1.0, "a_aekf_f2_isolation": 1.0, "aekf_f2_isolation": 0.5}),
     "e4-chattering-law": ({"ntsc_tv": 1.5, "smc_tv": 5.0}, {"ntsc_tv": 1.51, "smc_tv": 5.0}, {"ntsc_tv": nan, "smc_tv": 5.0}),
     "e4-chattering-noisy": ({"ntsc_tv": 1.0, "smc_tv": 100.0}, {"ntsc_tv": 1.0, "smc_tv": 4.9}, {"ntsc_tv": 1.0, "smc_tv": nan}),
     "e4-accuracy": (
@@ -168,6 +186,12 @@ def test_the_measurements_behind_a_verdict_are_the_tables_numbers(quick_run):
     ranks = _table(out, "table3_friedman_ranks").set_index("algorithm")
     for m in ("it2fsbo", "sbo", "ga", "pso", "de"):
         assert claims["e6-it2fsbo-competitive"].measurements[f"rank_{m}"].value == pytest.approx(ranks.loc[m, "mean_rank"])
+    roc = _table(out, "e3_fdd_roc")
+    for f in ("aekf", "a_aekf"):
+        rows = roc[(roc.estimator == f) & (roc["operating point"] == "FAR 1 %")].sort_values("actuator")
+        np.testing.assert_allclose(claims["e3-roc-auc"].measurements[f"{f}_auc"].array, rows["AUC"], rtol=1e-9)
+        np.testing.assert_allclose(claims["e3-roc-faster-1pct"].measurements[f"{f}_th"].array, rows["threshold"], rtol=1e-9)
+        np.testing.assert_allclose(claims["e3-roc-faster-1pct"].measurements[f"{f}_tpr"].array, rows["TPR"], rtol=1e-9)
     t5 = _table(out, "table5_rmse_constant_noise")
     for f, key in (("ekf", "ekf_dtheta1"), ("a_ekf", "a_ekf_dtheta1")):
         row = t5[(t5.window == "whole horizon") & (t5.state == "θ̇1") & (t5["filter"] == f)]
@@ -206,3 +230,25 @@ def test_e6_needs_more_than_half_of_thirteen_functions():
     assert expression(beats.criterion) == "all(wins > 6.5)" and beats.verdict == REPRODUCED
     assert beats.with_measurements(wins=6).verdict == NOT_REPRODUCED
     assert competitive.verdict == REPRODUCED and competitive.measurements["median_baseline"].value == 4.0
+
+
+def test_e5_roc_claims_compare_the_scheme_with_either_filter_in_the_loop():
+    """Paper profile only (the quick profile has no AEKF in the loop): the E3 criteria with the variants' names."""
+    from fdd_ftc.estimation.fdd_metrics import FaultEvent
+    from fdd_ftc.estimation.roc import fdd_roc
+    from fdd_ftc.experiments.roc_report import roc_claims
+
+    t = np.arange(0.0, 6.0, 1e-3)
+    rho = np.zeros((t.size, 2))
+    rho[t >= 4.0, 0], rho[(t >= 2.5) & (t < 5.0), 1] = 0.7, 0.4
+    events = [FaultEvent(1, 4.0, None, 0.7), FaultEvent(2, 2.5, 5.0, 0.4)]
+    noise = np.random.default_rng(0).standard_normal((3, t.size, 2))
+    res = {"ntsc_ftc": fdd_roc(t, rho + 0.05 * noise, rho, events, n_boot=50),
+           "ntsc_ftc_aekf": fdd_roc(t, rho + 0.5 * noise, rho, events, n_boot=50)}
+    auc, faster = roc_claims("e5", res, events, candidate="ntsc_ftc", baseline="ntsc_ftc_aekf", where="closed loop", Te=1e-3)
+    rename = lambda s: s.replace("a_aekf", "ntsc_ftc").replace("aekf", "ntsc_ftc_aekf")
+    assert (auc.id, faster.id) == ("e5-roc-auc", "e5-roc-faster-1pct")
+    assert expression(auc.criterion) == rename(CRITERIA["e3-roc-auc"])
+    assert expression(faster.criterion) == rename(CRITERIA["e3-roc-faster-1pct"])
+    assert auc.verdict == REPRODUCED and faster.verdict == REPRODUCED
+    assert auc.with_measurements(ntsc_ftc_aekf_finite=[1, nan, 1]).verdict == NOT_JUDGED

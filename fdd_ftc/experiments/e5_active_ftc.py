@@ -72,6 +72,7 @@ from ..sim_views import fault_events
 from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, ntsc_gains,
                      usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
+from .roc_report import roc_claims, roc_results, roc_table
 
 FILTER = "a_aekf"
 TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (claims; 1 rad reference amplitude)
@@ -404,6 +405,16 @@ def run(ctx: RunContext) -> ExperimentResult:
         ))
 
     claims = _claims(wm, wins, names, seeds, fdd)
+    # threshold-free diagnosis in the loop (issue 18): every variant whose controller reads a filter's ρ̂ and flags
+    if fdd:
+        r0 = res[next(iter(fdd))]
+        rocs = roc_results(r0.t, {n: res[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
+                           fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in fdd}, startup=prof["transient"])
+        tables.append(roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",
+                                rocs, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient)."))
+        if "ntsc_ftc" in rocs and "ntsc_ftc_aekf" in rocs:  # paper profile: the scheme with either filter
+            claims += roc_claims("e5", rocs, events, candidate="ntsc_ftc", baseline="ntsc_ftc_aekf", where="closed loop",
+                                 Te=sc.Te)
 
     path = ctx.rrd_path("e5")
     with Recording(path, "e5", seed=seeds[0]) as rec:

@@ -29,7 +29,7 @@ from ..estimation.roc import DEFAULT_BOOTSTRAP, DEFAULT_FAR_TARGETS, auc_differe
 from ..reports import DIVERGED_COL, Table
 
 CLAIM_FAR = 0.01  # the false-alarm rate at which the detection claims are judged
-LABELS = {"aekf": "AEKF", "a_aekf": "A-AEKF"}
+LABELS = {"aekf": "AEKF", "a_aekf": "A-AEKF", "ntsc_ftc": "A-AEKF (ntsc_ftc)", "ntsc_ftc_aekf": "AEKF (ntsc_ftc_aekf)"}
 
 
 def roc_results(t, rho_hats: dict, rho_true, events, *, fixed: dict | None = None, seed: int = 0,
