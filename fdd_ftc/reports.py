@@ -24,7 +24,7 @@ from .atomic import write_text_atomic
 from .claims import NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, VERDICTS, Claim, claim_from_json, claim_to_json
 from .errors import ConfigError
 
-TRACKED_PACKAGES = ("fdd-ftc", "numpy", "scipy", "filterpy", "rerun-sdk", "pandas", "mealpy")
+TRACKED_PACKAGES = ("fdd-ftc", "numpy", "scipy", "filterpy", "rerun-sdk", "pandas", "mealpy", "scikit-learn")
 
 
 @dataclass(frozen=True)

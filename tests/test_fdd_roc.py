@@ -149,7 +149,8 @@ def test_a_diverged_run_is_excluded_and_counted():
     assert r.diverged == 1 and r.runs == 3
     np.testing.assert_array_equal(r.finite, [True, False, True])
     np.testing.assert_allclose(r.auc, only.auc, rtol=0, atol=0)  # the same AUC as without the diverged run
-    assert np.isfinite(r.auc_ci).all()
+    np.testing.assert_array_equal(r.auc_ci, only.auc_ci)  # only the finite runs are resampled
+    assert (r.boot_counts[:, 1] == 0).all()
     for p, q in zip(r.points, only.points):
         np.testing.assert_array_equal(p.thresholds, q.thresholds)
         assert np.isnan(p.delay[1]).all() and np.isnan(p.isolated[1]).all()
@@ -158,7 +159,9 @@ def test_a_diverged_run_is_excluded_and_counted():
     blunt = fdd_roc(t, _noisy(rho, 3, 0.6, seed=9), rho, events, n_boot=20)
     claims = roc_claims("x", {"a_aekf": r, "aekf": blunt}, events, Te=TE)
     assert [c.verdict for c in claims] == [NOT_JUDGED, NOT_JUDGED]
-    assert [c.with_measurements(a_aekf_finite=[1, 1, 1]).verdict for c in claims] == [REPRODUCED, REPRODUCED]
+    assert np.isnan(claims[0].measurements["auc_diff_low"].array).all()  # not paired: the runs used differ
+    assert claims[0].with_measurements(a_aekf_finite=[1, 1, 1], auc_diff_low=[0.1, 0.1]).verdict == REPRODUCED
+    assert claims[1].with_measurements(a_aekf_finite=[1, 1, 1]).verdict == REPRODUCED
     table = roc_table("x_roc", "x", {"a_aekf": r, "aekf": blunt}, events).frame
     assert set(table[table.estimator == "a_aekf"]["diverged runs"]) == {1}
     assert set(table[table.estimator == "a_aekf"]["runs"]) == {2}

@@ -17,8 +17,8 @@ pooled AUC is ``wᵀUw / ((w·P)(w·N))`` with ``U[a, b]`` the Mann-Whitney coun
 negative of run b) pairs ranked correctly (ties ½), ``P``/``N`` the runs' positive/negative counts and ``w``
 the resample's multiplicities — exactly the AUC scikit-learn gives on the resampled pool (tested), at the
 cost of one matrix product per resample. The multiplicities are drawn from ``numpy.random.default_rng(seed)``
-and depend only on ``seed`` and the number of runs, so two estimators evaluated on the same runs share them
-and :func:`auc_difference` is a paired bootstrap.
+and depend only on ``seed`` and the number of finite runs, so two estimators evaluated on the same runs share
+them and :func:`auc_difference` is a paired bootstrap. Only the finite runs are resampled.
 
 An *operating point* is a pair of thresholds ``(Th1, Th2)`` at which the decision (Eq. 20,
 :func:`fdd_ftc.estimation.decision.threshold_flags`) is run and judged by
@@ -243,7 +243,10 @@ def fdd_roc(t, rho_hat, rho_true, events=(), *, name: str = "", far_targets=DEFA
     ok = finite_runs(rho_hat)
     neg, pos = sample_masks(t, rho_true, startup=startup, settle=settle)
     B = rho_hat.shape[0]
-    counts = bootstrap_counts(B, n_boot, seed)
+    drawn = bootstrap_counts(max(int(ok.sum()), 1), n_boot, seed)
+    counts = np.zeros((drawn.shape[0], B), dtype=int)
+    if ok.any():  # the finite runs are resampled; a diverged run's multiplicity stays 0
+        counts[:, ok] = drawn
     score = np.abs(rho_hat)
     fprs, tprs, ths, auc, boot = [], [], [], np.full(2, np.nan), np.full((counts.shape[0], 2), np.nan)
     n_neg, n_pos = neg.sum(axis=0) * ok.sum(), pos.sum(axis=0) * ok.sum()
@@ -259,7 +262,7 @@ def fdd_roc(t, rho_hat, rho_true, events=(), *, name: str = "", far_targets=DEFA
         auc[i] = roc_auc_score(y, s)
         U = np.zeros((B, B))
         U[np.ix_(ok, ok)] = pair_counts(negs, poss)
-        boot[:, i] = weighted_auc(U, pos[:, i].sum() * ok, neg[:, i].sum() * ok, counts * ok)
+        boot[:, i] = weighted_auc(U, pos[:, i].sum() * ok, neg[:, i].sum() * ok, counts)
     ci = np.array([percentile_interval(boot[:, i], level) for i in range(2)])
 
     points = []
@@ -278,7 +281,12 @@ def fdd_roc(t, rho_hat, rho_true, events=(), *, name: str = "", far_targets=DEFA
 
 
 def auc_difference(a: ROCResult, b: ROCResult) -> tuple[np.ndarray, np.ndarray]:
-    """``(a.auc − b.auc, [[low, high] per actuator])``: paired bootstrap (same resampled seeds) of the AUC difference."""
+    """``(a.auc − b.auc, [[low, high] per actuator])``: paired bootstrap (same resampled seeds) of the AUC difference.
+
+    Paired only over the same finite runs: when the two diverged in different runs the interval is NaN.
+    """
+    if a.boot_counts.shape == b.boot_counts.shape and not np.array_equal(a.finite, b.finite):
+        return a.auc - b.auc, np.full((2, 2), np.nan)
     if a.boot_counts.shape != b.boot_counts.shape or not np.array_equal(a.boot_counts, b.boot_counts):
         raise ConfigError("roc.auc_difference", f"{a.name} vs {b.name}", "results bootstrapped on the same runs and seed")
     d = a.auc_boot - b.auc_boot
