@@ -40,6 +40,8 @@ def test_reproduce_e5_quick(fdd_ftc_cli, rerun_cli, tmp_path):
     assert set(frame["variant"]) >= {"ntsc", "ntsc_ftc_ideal", "ntsc_ftc", "smc_ftc"}
     assert frame["window"].str.contains("fault-free").any() and frame["window"].str.contains("ρ = ").any()
     assert (out / "tables" / "e5_fdd_in_loop.csv").exists()
+    roc = pd.read_csv(out / "tables" / "e5_fdd_roc.csv", comment="#")
+    assert set(roc["estimator"]) == {"ntsc_ftc", "smc_ftc"}  # the quick profile's variants with a filter in the loop
     entities = recorded_entities(rrd)
     for e in ("fault/true/rho1", "fdd/threshold/rho1", "fdd/ntsc_ftc/rho_hat1", "fdd/ntsc_ftc/flag1",
               "reconfig/ntsc_ftc/rho_used1", "tracking/ntsc_ftc/e1", "control/smc_ftc/u2", "arm/ntsc_ftc", "events"):

@@ -11,7 +11,7 @@ from fdd_ftc.recording import recorded_entities
 TABLES = {
     "e1": ["table5_rmse_constant_noise", "e1_noise_estimates"],
     "e2": ["table6_rmse_varying_noise", "e2_rmse_by_noise_phase", "e2_noise_estimates"],
-    "e3": ["table7_fault_schedule", "e3_fdd_events", "e3_fdd_summary"],
+    "e3": ["table7_fault_schedule", "e3_fdd_events", "e3_fdd_summary", "e3_fdd_roc"],
 }
 ENTITIES = {
     "e1": ["truth/theta1", "ekf/estimate/theta1", "ekf/error/theta1", "a_ekf/estimate/dtheta2", "a_ekf/r_hat/y1",
@@ -51,6 +51,19 @@ def test_rmse_tables_have_seed0_and_monte_carlo_columns(quick_out):
     assert set(frame["filter"]) == {"ekf", "a_ekf"}
     assert len(frame) == 16  # 2 windows x 4 states x 2 filters, long format
     assert frame["runs"].dtype.kind == "i" and frame["a_ekf lower (seeds)"].dropna().dtype.kind == "f"
+
+
+def test_the_roc_table_is_long_and_its_far_operating_points_hold_their_target(quick_out):
+    frame = pd.read_csv(quick_out / "tables" / "e3_fdd_roc.csv", comment="#")
+    assert len(frame) == 2 * 2 * 4  # estimators x actuators x (FAR 1 %, FAR 5 %, paper Th, calibrated Th)
+    assert set(frame["operating point"]) == {"FAR 1 %", "FAR 5 %", "paper Th", "calibrated Th"}
+    assert {"AUC", "AUC CI low", "AUC CI high", "threshold", "FAR", "TPR", "delay mean [s]", "isolation rate", "runs",
+            "diverged runs"} <= set(frame.columns)
+    at = frame.dropna(subset=["FAR target"])
+    assert (at["FAR"] <= at["FAR target"] + 1e-12).all()
+    assert ((frame["AUC CI low"] <= frame["AUC"]) & (frame["AUC"] <= frame["AUC CI high"])).all()
+    paper = frame[frame["operating point"] == "paper Th"]
+    assert set(zip(paper["actuator"], paper["threshold"])) == {(1, 0.05), (2, 0.06)}
 
 
 def test_same_seed_gives_identical_tables(quick_out, tmp_path):
