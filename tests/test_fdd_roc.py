@@ -167,6 +167,19 @@ def test_a_diverged_run_is_excluded_and_counted():
     assert set(table[table.estimator == "a_aekf"]["runs"]) == {2}
 
 
+def test_every_run_diverged_gives_nan_numbers_and_claims_not_judged():
+    t, rho, events = _schedule()
+    good = fdd_roc(t, _noisy(rho, 2, 0.6, seed=9), rho, events, n_boot=20)
+    gone = fdd_roc(t, np.full((2, t.size, 2), np.nan), rho, events, n_boot=20)
+    assert gone.diverged == 2 and np.isnan(gone.auc).all() and np.isnan(gone.auc_ci).all()
+    assert [p.label for p in gone.points] == ["FAR 1 %", "FAR 5 %"]
+    assert all(np.isnan(p.thresholds).all() and np.isnan(p.far).all() and np.isnan(p.delay).all() for p in gone.points)
+    claims = roc_claims("x", {"a_aekf": gone, "aekf": good}, events, Te=TE)
+    assert [c.verdict for c in claims] == [NOT_JUDGED, NOT_JUDGED]
+    frame = roc_table("x_roc", "x", {"a_aekf": gone, "aekf": good}, events).frame
+    assert (frame[frame.estimator == "a_aekf"]["runs"] == 0).all()
+
+
 def test_claims_compare_a_better_and_a_worse_detector():
     t, rho, events = _schedule()
     sharp, blunt = _noisy(rho, 4, 0.05, seed=6), _noisy(rho, 4, 0.4, seed=6)

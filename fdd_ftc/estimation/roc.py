@@ -169,11 +169,13 @@ def operating_point(t, rho_hat, rho_true, thresholds, events, *, label: str = ""
     delay, detected, isolated = (np.full((B, E), np.nan) for _ in range(3))
     far, tpr = np.full(2, np.nan), np.full(2, np.nan)
     if ok.any():
-        # an infinite threshold (a filter that could not be calibrated, D12) never flags: the largest float stands in
+        # an infinite threshold (a filter that could not be calibrated, D12) never flags: the largest float stands in;
+        # so does a NaN one (no threshold could be found), whose FAR and TPR are then NaN
         flags = threshold_flags(rho_hat[ok], [v if np.isfinite(v) else np.finfo(float).max for v in thresholds])
         for i in range(2):
-            far[i] = flags[:, neg[:, i], i].mean() if neg[:, i].any() else np.nan
-            tpr[i] = flags[:, pos[:, i], i].mean() if pos[:, i].any() else np.nan
+            known = not np.isnan(thresholds[i])
+            far[i] = flags[:, neg[:, i], i].mean() if neg[:, i].any() and known else np.nan
+            tpr[i] = flags[:, pos[:, i], i].mean() if pos[:, i].any() and known else np.nan
         if E:
             ev = event_metrics(t, flags, rho_hat[ok], rho_true, events, startup=startup, settle=settle)
             delay[ok], detected[ok], isolated[ok] = ev["delay"], ev["detected"], ev["isolated"]
@@ -238,7 +240,7 @@ def fdd_roc(t, rho_hat, rho_true, events=(), *, name: str = "", far_targets=DEFA
     rho_true = np.asarray(rho_true, dtype=float)
     if rho_hat.ndim != 3 or rho_hat.shape[1:] != (t.size, 2) or rho_true.shape != (t.size, 2):
         raise ConfigError("roc.rho_hat", f"shape {rho_hat.shape}", f"(B, {t.size}, 2) with rho_true ({t.size}, 2)")
-    if not (0 < level < 1):
+    if not (isinstance(level, (int, float, np.floating)) and 0 < level < 1):
         raise ConfigError("roc.level", level, "a confidence level in (0, 1)")
     ok = finite_runs(rho_hat)
     neg, pos = sample_masks(t, rho_true, startup=startup, settle=settle)
@@ -270,10 +272,9 @@ def fdd_roc(t, rho_hat, rho_true, events=(), *, name: str = "", far_targets=DEFA
         th = []
         for i in range(2):
             negs = score[ok][:, neg[:, i], i]
-            th.append(far_threshold(negs, far) if negs.size else np.inf)
-        if all(np.isfinite(th)):
-            points.append(operating_point(t, rho_hat, rho_true, th, events, label=far_label(far), far_target=far,
-                                          startup=startup, settle=settle))
+            th.append(far_threshold(negs, far) if negs.size else np.nan)  # NaN: no finite run or no healthy sample
+        points.append(operating_point(t, rho_hat, rho_true, th, events, label=far_label(far), far_target=far,
+                                      startup=startup, settle=settle))
     for label, th in (fixed or {}).items():
         points.append(operating_point(t, rho_hat, rho_true, th, events, label=label, startup=startup, settle=settle))
     return ROCResult(name, tuple(fprs), tuple(tprs), tuple(ths), auc, ci, boot, counts, float(level), n_neg, n_pos,
