@@ -315,7 +315,8 @@ def roc_figure(results, *, title: str = ""):
                 m = next((v for key, v in markers.items() if key in p.label), "o")
                 ax.plot(p.far[i], p.tpr[i], m, color=color, mfc="none" if m == "o" else color, ms=6)
                 ax.annotate(p.label, (p.far[i], p.tpr[i]), fontsize=6, xytext=(3, -8), textcoords="offset points")
-        ax.plot([0, 1], [0, 1], ":", color="0.6", lw=0.8)
+        chance = np.r_[0.0, np.geomspace(1e-4, 1.0, 200)]  # the diagonal, sampled: the FAR axis is not linear
+        ax.plot(chance, chance, ":", color="0.6", lw=0.8, label="chance")
         ax.set_xscale("symlog", linthresh=1e-3)
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1.02)
