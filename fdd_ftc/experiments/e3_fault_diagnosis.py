@@ -11,6 +11,10 @@ per filter on fault-free runs (D12, :mod:`fdd_ftc.estimation.calibration`: grid 
 disturbances, max |ρ̂| after 2 s, margin 1.2). Metrics (:mod:`fdd_ftc.estimation.fdd_metrics`): detection,
 delay, isolation, false-alarm time before the onset, fault-size error, ρ̂ RMSE on steady windows.
 
+Threshold-free (issue 18, :mod:`fdd_ftc.experiments.roc_report`): table ``e3_fdd_roc`` (ROC AUC of ``|ρ̂i|`` with
+a bootstrap interval over seeds, the decision at 1 % and 5 % false-alarm rate, where the paper's and the calibrated
+thresholds sit on the curve) and the claims ``e3-roc-auc``, ``e3-roc-faster-1pct`` judged at equal false-alarm rate.
+
 Claim criteria (fixed before running; SPEC is silent). A filter *identifies time, size and location* of
 the faults when, with the given thresholds, in every seed each fault is detected on the right actuator
 (isolated) within ``MAX_DELAY`` = 1 s of its onset, the mean fault-size error on the fault's steady window

@@ -33,7 +33,9 @@ so "the A-AEKF loop is close to the ideal" is judged against it (and ``ntsc_ftc_
 Metrics (:mod:`fdd_ftc.control.metrics`) are given per window between fault changes — start-up
 ``[0, 2) s``, fault-free ``[2, 4) s``, ``[4, 10)`` ρ2 only, ``[10, 16)`` both, ``[16, 20]`` ρ1 only — so each
 fault's effect is seen before and after it. A second table gives the in-loop FDD metrics
-(:mod:`fdd_ftc.estimation.fdd_metrics`).
+(:mod:`fdd_ftc.estimation.fdd_metrics`), a third the threshold-free diagnosis of every variant with a filter in
+the loop (``e5_fdd_roc``, :mod:`fdd_ftc.experiments.roc_report`; claims ``e5-roc-*`` when both ``ntsc_ftc`` and
+``ntsc_ftc_aekf`` run, i.e. in the paper profile).
 
 Profiles: ``paper`` is the set-up above, 20 s, 10 seeds. ``quick`` (a smoke test, not the paper's set-up)
 compresses the schedule to fit a 20 s budget: horizon 4 s, start-up 1 s, ρ2 = 0.4 on [2, 3.5) s, ρ1 = 0.7 from
