@@ -324,6 +324,12 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
     return claims
 
 
+def _fixed_points(th) -> dict:
+    """The thresholds placed on E5's ROC curves: the paper's, and the loop's own when a reading calibrated them."""
+    th = tuple(float(v) for v in th)
+    return {"paper Th": PAPER_THRESHOLDS} if th == tuple(PAPER_THRESHOLDS) else {"paper Th": PAPER_THRESHOLDS, "calibrated Th": th}
+
+
 # -- experiment ------------------------------------------------------------------------------------------
 
 
@@ -411,9 +417,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     if fdd:
         r0 = res[next(iter(fdd))]
         rocs = roc_results(r0.t, {n: res[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
-                           fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in fdd}, startup=prof["transient"])
+                           fixed={n: _fixed_points(thresholds.get(VARIANTS[n].fdd, PAPER_THRESHOLDS)) for n in fdd},
+                           startup=prof["transient"])
         tables.append(roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",
-                                rocs, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient)."))
+                                rocs, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient). "
+                                                    f"Decision in the loop: {th_note}."))
         if "ntsc_ftc" in rocs and "ntsc_ftc_aekf" in rocs:  # paper profile: the scheme with either filter
             claims += roc_claims("e5", rocs, events, candidate="ntsc_ftc", baseline="ntsc_ftc_aekf", where="closed loop",
                                  Te=sc.Te)
