@@ -11,6 +11,10 @@ per filter on fault-free runs (D12, :mod:`fdd_ftc.estimation.calibration`: grid 
 disturbances, max |ρ̂| after 2 s, margin 1.2). Metrics (:mod:`fdd_ftc.estimation.fdd_metrics`): detection,
 delay, isolation, false-alarm time before the onset, fault-size error, ρ̂ RMSE on steady windows.
 
+Threshold-free (issue 18, :mod:`fdd_ftc.experiments.roc_report`): table ``e3_fdd_roc`` (ROC AUC of ``|ρ̂i|`` with
+a bootstrap interval over seeds, the decision at 1 % and 5 % false-alarm rate, where the paper's and the calibrated
+thresholds sit on the curve) and the claims ``e3-roc-auc``, ``e3-roc-faster-1pct`` judged at equal false-alarm rate.
+
 Claim criteria (fixed before running; SPEC is silent). A filter *identifies time, size and location* of
 the faults when, with the given thresholds, in every seed each fault is detected on the right actuator
 (isolated) within ``MAX_DELAY`` = 1 s of its onset, the mean fault-size error on the fault's steady window
@@ -41,6 +45,7 @@ from ..reports import Table
 from ..scenario import Scenario
 from .common import calibrated_thresholds, log_more_runs, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
+from .roc_report import roc_claims, roc_results, roc_table
 
 PROFILES = {
     "quick": dict(horizon=12.0, seeds=3),  # calibration runs: common.CALIBRATION_PROFILES
@@ -295,6 +300,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         all_metrics[(f, "calibrated")] = m
 
     claims = e3_claims(all_metrics, calibrations, events, ctx.reading.settings("thresholds")["thresholds"])
+    # threshold-free diagnosis (issue 18): ROC/AUC and the decision at equal false-alarm rate, same runs
+    rocs = roc_results(t, {f: res.rho_hat for f, res in results.items()}, sim.rho, events, seed=ctx.base_seed,
+                       fixed={f: {"paper Th": PAPER_THRESHOLDS, "calibrated Th": calibrations[f].thresholds} for f in results})
+    claims += roc_claims("e3", rocs, events, Te=sc.Te)
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)
@@ -306,7 +315,8 @@ def run(ctx: RunContext) -> ExperimentResult:
             log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
             [view.series(f"fdd/{f}", t[::stride], r.rho_hat[k, ::stride], ("rho1", "rho2")) for f, r in results.items()]))
         rec.blueprint(blueprint())
-    tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations)]
+    tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations),
+              roc_table("e3_fdd_roc", "E3: fault diagnosis without a chosen threshold (ROC of |ρ̂i|, AEKF vs A-AEKF)", rocs, events)]
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(

@@ -33,7 +33,9 @@ so "the A-AEKF loop is close to the ideal" is judged against it (and ``ntsc_ftc_
 Metrics (:mod:`fdd_ftc.control.metrics`) are given per window between fault changes — start-up
 ``[0, 2) s``, fault-free ``[2, 4) s``, ``[4, 10)`` ρ2 only, ``[10, 16)`` both, ``[16, 20]`` ρ1 only — so each
 fault's effect is seen before and after it. A second table gives the in-loop FDD metrics
-(:mod:`fdd_ftc.estimation.fdd_metrics`).
+(:mod:`fdd_ftc.estimation.fdd_metrics`), a third the threshold-free diagnosis of every variant with a filter in
+the loop (``e5_fdd_roc``, :mod:`fdd_ftc.experiments.roc_report`; claims ``e5-roc-*`` when both ``ntsc_ftc`` and
+``ntsc_ftc_aekf`` run, i.e. in the paper profile).
 
 Profiles: ``paper`` is the set-up above, 20 s, 10 seeds. ``quick`` (a smoke test, not the paper's set-up)
 compresses the schedule to fit a 20 s budget: horizon 4 s, start-up 1 s, ρ2 = 0.4 on [2, 3.5) s, ρ1 = 0.7 from
@@ -72,6 +74,7 @@ from ..sim_views import fault_events
 from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
                      ntsc_gains, usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
+from .roc_report import roc_claims, roc_results, roc_table
 
 FILTER = "a_aekf"
 TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (claims; 1 rad reference amplitude)
@@ -321,6 +324,12 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
     return claims
 
 
+def _fixed_points(th) -> dict:
+    """The thresholds placed on E5's ROC curves: the paper's, and the loop's own when a reading calibrated them."""
+    th = tuple(float(v) for v in th)
+    return {"paper Th": PAPER_THRESHOLDS} if th == tuple(PAPER_THRESHOLDS) else {"paper Th": PAPER_THRESHOLDS, "calibrated Th": th}
+
+
 # -- experiment ------------------------------------------------------------------------------------------
 
 
@@ -404,6 +413,18 @@ def run(ctx: RunContext) -> ExperimentResult:
         ))
 
     claims = _claims(wm, wins, names, seeds, fdd)
+    # threshold-free diagnosis in the loop (issue 18): every variant whose controller reads a filter's ρ̂ and flags
+    if fdd:
+        r0 = res[next(iter(fdd))]
+        rocs = roc_results(r0.t, {n: res[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
+                           fixed={n: _fixed_points(thresholds.get(VARIANTS[n].fdd, PAPER_THRESHOLDS)) for n in fdd},
+                           startup=prof["transient"])
+        tables.append(roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",
+                                rocs, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient). "
+                                                    f"Decision in the loop: {th_note}."))
+        if "ntsc_ftc" in rocs and "ntsc_ftc_aekf" in rocs:  # paper profile: the scheme with either filter
+            claims += roc_claims("e5", rocs, events, candidate="ntsc_ftc", baseline="ntsc_ftc_aekf", where="closed loop",
+                                 Te=sc.Te)
 
     path = ctx.rrd_path("e5")
     with Recording(path, "e5", seed=seeds[0]) as rec:
