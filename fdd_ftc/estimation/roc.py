@@ -298,18 +298,28 @@ def auc_difference(a: ROCResult, b: ROCResult) -> tuple[np.ndarray, np.ndarray]:
 
 
 def roc_figure(results, *, title: str = ""):
-    """ROC curves, one panel per actuator, each estimator's operating points marked (a matplotlib Figure, Agg)."""
-    import matplotlib
+    """ROC curves, one panel per actuator, each estimator's operating points marked: a captioned 800 px
+    matplotlib Figure (fdd_ftc.figures conventions). ``results``: ROC results, or ``{name: result}``."""
+    from ..figures.canvas import figure_style, new_figure
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
+    results = list(results.values()) if isinstance(results, dict) else list(results)
+    caption = title or ("Fault diagnosis without a chosen threshold: ROC of the Eq. 20 residual |ρ̂i| per actuator "
+                        "(healthy samples after the start-up = negatives, faulty samples = positives); markers: the "
+                        "paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm rate.")
+    with figure_style():
+        fig = new_figure(380, caption=caption)
+        axes = fig.subplots(1, 2, sharey=True)
+        _draw_roc(axes, results)
+    return fig
 
-    fig = Figure(figsize=(9, 4), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
+
+def _draw_roc(axes, results) -> None:
+    from ..style import mpl_color
+
     markers = {"paper": "s", "calibrated": "D"}
     for i, ax in enumerate(axes):
         for k, r in enumerate(results):
-            color = f"C{k}"
+            color = mpl_color(r.name)
             ax.plot(r.fpr[i], r.tpr[i], color=color, label=f"{r.name} (AUC {r.auc[i]:.3f})")
             for p in r.points:
                 m = next((v for key, v in markers.items() if key in p.label), "o")
@@ -324,6 +334,3 @@ def roc_figure(results, *, title: str = ""):
         ax.set_title(f"actuator {i + 1}: |ρ̂{i + 1}| (Eq. 20)")
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("true-positive rate (faulty samples flagged)")
-    if title:
-        fig.suptitle(title)
-    return fig

@@ -45,6 +45,7 @@ from ..reports import Table
 from ..scenario import Scenario
 from .common import calibrated_thresholds, log_more_runs, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
+from ..estimation.roc import roc_figure
 from .roc_report import roc_claims, roc_results, roc_table
 
 PROFILES = {
@@ -321,5 +322,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         tables.append(sensitivity_table(t, sim, events))
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
         t, sim.rho, {f: r.rho_hat for f, r in results.items()}, PAPER_THRESHOLDS,
-        {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0])}
+        {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0]),
+        "e3_fdd_roc": roc_figure(rocs)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)

@@ -121,6 +121,15 @@ def robustness(cells: pd.DataFrame, statements: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def verdict_frame(cells: pd.DataFrame) -> pd.DataFrame:
+    """Claims x readings verdicts (NaN where a reading was not run) for the matrix figure: the literal reading,
+    each one-axis reading and the working estimator (the cross product is in the tables)."""
+    keep = cells[cells.kind != "guard × Q̂ × b"]
+    cols = list(dict.fromkeys(keep.reading))
+    return keep.pivot(index="claim", columns="reading", values="verdict").reindex(
+        index=list(dict.fromkeys(keep.claim)), columns=cols)
+
+
 def grid(cells: pd.DataFrame) -> pd.DataFrame:
     """Claims × readings symbols: literal, each one-axis reading, the working estimator, cross-product counts."""
     cols = ["literal"] + list(dict.fromkeys(cells.loc[cells.kind == "one axis", "reading"])) + [WORKING]
@@ -183,5 +192,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     ]
     seeds = sorted(ctx.produced.get("study_seeds", set()))  # every seed a sub-run used (literal runs of this invocation
     # included: same profile, same base seed)
-    return ExperimentResult(tables=tables, claims=[], recordings=[], seeds=seeds,
+    from ..figures import claims_matrix
+
+    figures = {"readings_claims_matrix": claims_matrix(verdict_frame(frame), title=(
+        f"Claims x readings: {head} Columns: the literal reading, each reading of one ambiguous point, and E5 with "
+        "the working estimator; blank: the reading cannot affect that claim's experiment."))}
+    return ExperimentResult(tables=tables, claims=[], recordings=[], seeds=seeds, figures=figures,
                             inputs={"readings": f"{len(plan)} readings (one axis at a time, guard × Q̂ × b) + E5's working estimator"})
