@@ -1,8 +1,9 @@
-"""The 2-DoF arm: dynamics (Eq. 38 with the fault model of Eq. 16) and its discretisations (D3).
+"""The 2-DoF arm (Eq. 38 with the fault model of Eq. 16) and its discretisations (D3): the plant block.
 
+The formulas live once in `fdd_ftc.arm.analytic`; the functions here are the arm of ``p: ArmParams``
+through the generic algorithms of `fdd_ftc.arm` (kept under their names for the code that calls them).
 Every function takes a leading batch axis: ``x`` is ``(..., 4)`` with the D1 order
 ``[θ1, θ2, θ̇1, θ̇2]``, ``u`` and ``rho`` are ``(..., 2)``, and matrices come back as ``(..., 2, 2)``.
-The 2x2 mass matrix is inverted in closed form, so one call handles any number of arms.
 
     D(θ) θ̈ + C(θ, θ̇) θ̇ + g(θ) = (I − ρ) u + D(θ) d(t)          (Eq. 38, Eq. 16)
     θ̈ = f(x) + b(x) (I − ρ) u + d(t),  f = −D⁻¹ (C θ̇ + g),  b = D⁻¹
@@ -16,90 +17,55 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernels
+from .arm import integrate
+from .arm import model as arm_model
+from .arm.analytic import analytic_arm
+from .arm.analytic import constants as arm_constants
 from .errors import ConfigError
 from .params import ArmParams
 
 INTEGRATORS = ("rk4", "euler")
 
-
-def arm_constants(p: ArmParams) -> tuple[float, float, float, float, float]:
-    """``(a, b, c, k1, k2)`` (D2): ``D11 = a + 2 b cos θ2``, ``D12 = c + b cos θ2``, ``D22 = c``,
-    ``h = −b sin θ2``, ``g1 = k1 cos θ1 + g2``, ``g2 = k2 cos(θ1 + θ2)``. The one place these are computed:
-    the plant, the filters' model, the control laws and the compiled kernels all take them from here."""
-    a = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2) + p.I1 + p.I2
-    b = p.m2 * p.l1 * p.lc2
-    c = p.m2 * p.lc2**2 + p.I2
-    k1 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g0
-    k2 = p.m2 * p.lc2 * p.g0
-    return a, b, c, k1, k2
+__all__ = [
+    "INTEGRATORS", "Plant", "arm_constants", "drift", "euler_step", "gravity_vector", "inverse_mass_matrix", "joint_acceleration",
+    "link_points", "mass_matrix", "mass_matrix_dot", "potential_energy", "rk4_step", "state_derivative",
+    "total_energy",
+]
 
 
 def mass_matrix(theta: np.ndarray, p: ArmParams) -> np.ndarray:
     """Inertia matrix ``D(θ)``, shape ``(..., 2, 2)`` (D2)."""
-    a, b, c, _, _ = arm_constants(p)
-    c2 = np.cos(theta[..., 1])
-    d11 = a + 2 * b * c2
-    d12 = c + b * c2
-    d22 = np.full_like(c2, c)
-    return np.stack([np.stack([d11, d12], -1), np.stack([d12, d22], -1)], -2)
+    return analytic_arm(p).mass_matrix(theta)
 
 
 def mass_matrix_dot(theta: np.ndarray, dtheta: np.ndarray, p: ArmParams) -> np.ndarray:
     """Time derivative ``Ḋ(θ, θ̇)``, shape ``(..., 2, 2)``."""
-    b = arm_constants(p)[1]
-    s2 = np.sin(theta[..., 1]) * dtheta[..., 1]
-    z = np.zeros_like(s2)
-    return np.stack([np.stack([-2 * b * s2, -b * s2], -1), np.stack([-b * s2, z], -1)], -2)
-
-
-def coriolis_matrix(theta: np.ndarray, dtheta: np.ndarray, p: ArmParams) -> np.ndarray:
-    """Centripetal/Coriolis matrix ``C(θ, θ̇)``, with ``h = −m2 l1 lc2 sin θ2`` (D2)."""
-    b = arm_constants(p)[1]
-    h = -b * np.sin(theta[..., 1])
-    dq1, dq2 = dtheta[..., 0], dtheta[..., 1]
-    return np.stack(
-        [np.stack([h * dq2, h * (dq1 + dq2)], -1), np.stack([-h * dq1, np.zeros_like(h)], -1)], -2
-    )
-
-
-def gravity_vector(theta: np.ndarray, p: ArmParams) -> np.ndarray:
-    """Gravity torque ``g(θ)``, shape ``(..., 2)`` (D2); angles measured from the horizontal."""
-    *_, k1, k2 = arm_constants(p)
-    c12 = np.cos(theta[..., 0] + theta[..., 1])
-    g2 = k2 * c12
-    g1 = k1 * np.cos(theta[..., 0]) + g2
-    return np.stack([g1, g2], -1)
-
-
-def potential_energy(theta: np.ndarray, p: ArmParams) -> np.ndarray:
-    """``V(θ)`` with ``∂V/∂θ = g(θ)``."""
-    *_, k1, k2 = arm_constants(p)
-    return k1 * np.sin(theta[..., 0]) + k2 * np.sin(theta[..., 0] + theta[..., 1])
-
-
-def total_energy(x: np.ndarray, p: ArmParams) -> np.ndarray:
-    """Kinetic plus potential energy, shape ``(...)``."""
-    theta, dtheta = x[..., :2], x[..., 2:]
-    kinetic = 0.5 * np.einsum("...i,...ij,...j->...", dtheta, mass_matrix(theta, p), dtheta)
-    return kinetic + potential_energy(theta, p)
+    return analytic_arm(p).mass_matrix_dot(theta, dtheta)
 
 
 def inverse_mass_matrix(theta: np.ndarray, p: ArmParams) -> np.ndarray:
     """``b(x) = D(θ)⁻¹`` in closed form (D is 2x2 and positive definite)."""
-    a, b, c, _, _ = arm_constants(p)
-    c2 = np.cos(theta[..., 1])
-    d11 = a + 2 * b * c2
-    d12 = c + b * c2
-    det = d11 * c - d12**2
-    inv11, inv12, inv22 = c / det, -d12 / det, d11 / det
-    return np.stack([np.stack([inv11, inv12], -1), np.stack([inv12, inv22], -1)], -2)
+    return analytic_arm(p).inverse_mass_matrix(theta)
+
+
+def gravity_vector(theta: np.ndarray, p: ArmParams) -> np.ndarray:
+    """Gravity torque ``g(θ)``, shape ``(..., 2)`` (D2); angles measured from the horizontal."""
+    return analytic_arm(p).gravity(theta)
+
+
+def potential_energy(theta: np.ndarray, p: ArmParams) -> np.ndarray:
+    """``V(θ)`` with ``∂V/∂θ = g(θ)``."""
+    return analytic_arm(p).potential_energy(theta)
+
+
+def total_energy(x: np.ndarray, p: ArmParams) -> np.ndarray:
+    """Kinetic plus potential energy, shape ``(...)``."""
+    return arm_model.total_energy(analytic_arm(p), x)
 
 
 def drift(x: np.ndarray, p: ArmParams) -> np.ndarray:
-    """``f(x) = −D⁻¹ (C θ̇ + g)``, shape ``(..., 2)`` (Eq. 16)."""
-    theta, dtheta = x[..., :2], x[..., 2:]
-    rhs = np.einsum("...ij,...j->...i", coriolis_matrix(theta, dtheta, p), dtheta) + gravity_vector(theta, p)
-    return -np.einsum("...ij,...j->...i", inverse_mass_matrix(theta, p), rhs)
+    """``f(x) = −D⁻¹ (C θ̇ + g)``, shape ``(..., 2)`` (Eq. 16): the acceleration under zero torque."""
+    return arm_model.joint_acceleration(analytic_arm(p), x, np.zeros(np.shape(x)[:-1] + (2,)))
 
 
 def joint_acceleration(
@@ -109,50 +75,23 @@ def joint_acceleration(
     rho: np.ndarray | float = 0.0,
     d: np.ndarray | float = 0.0,
 ) -> np.ndarray:
-    """``θ̈ = f(x) + b(x) (I − ρ) u + d = D⁻¹ ((I − ρ) u − C θ̇ − g) + d`` (Eq. 16).
-
-    Written out per element (no 2x2 matrices are formed): this is the simulator's hot path.
-    `joint_acceleration_reference` is the same quantity from the matrix functions above; the tests
-    keep the two equal.
-    """
-    a, b, c, k1, k2 = arm_constants(p)
-    q1, q2, dq1, dq2 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-    c2, s2 = np.cos(q2), np.sin(q2)
-    cos12 = np.cos(q1 + q2)
-    d11 = a + 2 * b * c2
-    d12 = c + b * c2
-    h = -b * s2
-    g2 = k2 * cos12
-    g1 = k1 * np.cos(q1) + g2
-    u_eff = (1.0 - np.asarray(rho)) * u
-    r1 = u_eff[..., 0] - h * dq2 * dq1 - h * (dq1 + dq2) * dq2 - g1  # τ − C θ̇ − g, row 1
-    r2 = u_eff[..., 1] + h * dq1 * dq1 - g2  # row 2
-    inv_det = 1.0 / (d11 * c - d12 * d12)
-    return np.stack([(c * r1 - d12 * r2) * inv_det, (d11 * r2 - d12 * r1) * inv_det], -1) + d
-
-
-def joint_acceleration_reference(
-    x: np.ndarray, u: np.ndarray, p: ArmParams, rho: np.ndarray | float = 0.0, d: np.ndarray | float = 0.0
-) -> np.ndarray:
-    """The matrix form of `joint_acceleration`, kept as the reference the fused version is tested against."""
-    theta, dtheta = x[..., :2], x[..., 2:]
-    u_eff = (1.0 - np.asarray(rho)) * u
-    rhs = u_eff - np.einsum("...ij,...j->...i", coriolis_matrix(theta, dtheta, p), dtheta) - gravity_vector(theta, p)
-    return np.einsum("...ij,...j->...i", inverse_mass_matrix(theta, p), rhs) + d
+    """``θ̈ = f(x) + b(x) (I − ρ) u + d = D⁻¹ ((I − ρ) u − C θ̇ − g) + d`` (Eq. 16), element-wise
+    (`fdd_ftc.arm.analytic.forward`; no 2x2 matrices are formed): the simulator's hot path."""
+    return arm_model.joint_acceleration(analytic_arm(p), x, u, rho, d)
 
 
 def state_derivative(
     x: np.ndarray, u: np.ndarray, p: ArmParams, rho: np.ndarray | float = 0.0, d: np.ndarray | float = 0.0
 ) -> np.ndarray:
     """``ẋ = [θ̇, θ̈]``, shape ``(..., 4)``."""
-    return np.concatenate([x[..., 2:], joint_acceleration(x, u, p, rho, d)], axis=-1)
+    return arm_model.state_derivative(analytic_arm(p), x, u, rho, d)
 
 
 def euler_step(
     x: np.ndarray, u: np.ndarray, dt: float, p: ArmParams, rho: np.ndarray | float = 0.0, d: np.ndarray | float = 0.0
 ) -> np.ndarray:
     """``x_{k+1} = x_k + Te ẋ(x_k, u_k)``: the estimators' model (D3)."""
-    return x + dt * state_derivative(x, u, p, rho, d)
+    return integrate.euler_step(analytic_arm(p), x, u, dt, rho, d)
 
 
 def rk4_step(
@@ -164,28 +103,14 @@ def rk4_step(
     rho: np.ndarray | float = 0.0,
     disturbance=None,
 ) -> np.ndarray:
-    """Classical RK4 over one sample with ``u`` and ``ρ`` held (zero-order hold, D3).
-
-    ``disturbance`` is ``None`` or a callable ``t -> d(t)`` evaluated at the RK4 stage times.
-    """
-
-    def d_at(s: float):
-        return 0.0 if disturbance is None else disturbance(s)
-
-    k1 = state_derivative(x, u, p, rho, d_at(t))
-    k2 = state_derivative(x + 0.5 * dt * k1, u, p, rho, d_at(t + 0.5 * dt))
-    k3 = state_derivative(x + 0.5 * dt * k2, u, p, rho, d_at(t + 0.5 * dt))
-    k4 = state_derivative(x + dt * k3, u, p, rho, d_at(t + dt))
-    return x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    """Classical RK4 over one sample with ``u`` and ``ρ`` held (zero-order hold, D3); ``disturbance`` is
+    ``None`` or a callable ``t -> d(t)`` evaluated at the RK4 stage times (`fdd_ftc.arm.integrate`)."""
+    return integrate.rk4_step(analytic_arm(p), x, u, t, dt, rho, disturbance)
 
 
 def link_points(theta: np.ndarray, p: ArmParams) -> np.ndarray:
     """Base, elbow and tip positions in the plane, shape ``(..., 3, 2)``: the arm as a line strip."""
-    q1 = theta[..., 0]
-    q12 = q1 + theta[..., 1]
-    elbow = np.stack([p.l1 * np.cos(q1), p.l1 * np.sin(q1)], -1)
-    tip = elbow + np.stack([p.l2 * np.cos(q12), p.l2 * np.sin(q12)], -1)
-    return np.stack([np.zeros_like(elbow), elbow, tip], -2)
+    return analytic_arm(p).link_points_2d(theta)
 
 
 def _as_batch(a, shape) -> np.ndarray:

@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
+from arm_reference import coriolis_matrix
+from arm_reference import joint_acceleration as joint_acceleration_reference
 
 from fdd_ftc.params import ArmParams
 from fdd_ftc.plant import (
     Plant,
-    coriolis_matrix,
     drift,
     gravity_vector,
     inverse_mass_matrix,
@@ -153,8 +154,6 @@ def test_bad_plant_options_are_rejected():
 
 @pytest.mark.parametrize("p", ARMS)
 def test_fused_acceleration_equals_matrix_form(p, states):
-    from fdd_ftc.plant import joint_acceleration_reference
-
     rng = np.random.default_rng(5)
     u, rho, d = rng.normal(size=(200, 2)) * 40, rng.uniform(0, 0.95, (200, 2)), rng.normal(size=(200, 2))
     np.testing.assert_allclose(

@@ -1,6 +1,10 @@
 """Computed-torque controller on the true state (D23): drives the plant in E1-E3, blind to faults.
 
     u = D(θ) (θ̈d − Kp e − Kd ė) + C(θ, θ̇) θ̇ + g(θ),   e = θ − θd,  Kp = 25, Kd = 10   (D23)
+
+The torque is the arm's inverse dynamics (`fdd_ftc.control.ntsc.torque_for_acceleration`, one source with
+the NTSC and SMC laws). Before the arm branch it was summed as matrix products ``D acc + (C θ̇) + g``; the
+element-wise sum differs from that in the last bit of ``u1`` (association of the three terms).
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import numpy as np
 from ..blocks import ControlOutput, Reference
 from ..errors import ConfigError
 from ..params import ArmParams
-from ..plant import coriolis_matrix, gravity_vector, mass_matrix
+from .ntsc import torque_for_acceleration
 
 
 @dataclass(frozen=True)
@@ -35,10 +39,4 @@ class ComputedTorque:
         theta, dtheta = x[..., :2], x[..., 2:]
         e, de = theta - theta_d, dtheta - dtheta_d
         acc = ddtheta_d - self.kp * e - self.kd * de
-        D = mass_matrix(theta, self.params)
-        u = (
-            np.einsum("...ij,...j->...i", D, acc)
-            + np.einsum("...ij,...j->...i", coriolis_matrix(theta, dtheta, self.params), dtheta)
-            + gravity_vector(theta, self.params)
-        )
-        return ControlOutput(u=u, extras={"e": e})
+        return ControlOutput(u=torque_for_acceleration(x, acc, self.params), extras={"e": e})

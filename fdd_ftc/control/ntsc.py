@@ -8,7 +8,8 @@ Per joint, with ``e = θ − θd`` and ``ė = θ̇ − θ̇d``:
  => ë* = −(qβ/p) (|ė| + ε)^{1−p/q} (ė + ψ/μ)                            (Eq. 24 solved for ë, D14)
     u  = b(x)⁻¹ (θ̈d + ë* − dm tanh(ψ/φ) − f(x))                         (Eq. 25 with D14, D15)
 
-``b(x)⁻¹ = D(θ)`` (:func:`fdd_ftc.plant.mass_matrix`) and ``f`` is :func:`fdd_ftc.plant.drift`.
+``b(x)⁻¹ = D(θ)`` and ``f = −D⁻¹(C θ̇ + g)`` (Eq. 16): ``b⁻¹ (acc − f) = D acc + C θ̇ + g`` is the arm's
+inverse dynamics (`fdd_ftc.arm.analytic.inverse`).
 
 D14: the exponent ``1 − p/q`` (in (−1, 0)) is what Eq. 24 gives; ``|ė|`` is replaced by ``|ė| + ε`` in that
 factor only, which bounds the gain by ``(qβ/p) ε^{1−p/q}`` at ``ė = 0``. The printed Eqs. 25/29 carry the
@@ -33,28 +34,23 @@ from numba import njit
 
 from .. import kernels
 from ..blocks import ControlOutput, Reference
+from ..arm.analytic import analytic_arm, inverse
+from ..arm.analytic import constants as arm_constants
+from ..arm.model import torque_for_acceleration as torque_for_acceleration_of
 from ..params import ArmParams
-from ..plant import arm_constants
 from .gains import NTSCGains
 
 
 def arm_constant_array(params: ArmParams) -> np.ndarray:
-    """:func:`fdd_ftc.plant.arm_constants` as the (5,) array the compiled laws take."""
+    """`fdd_ftc.arm.analytic.constants` as the (5,) array the compiled laws take."""
     return np.array(arm_constants(params))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def torque_kernel(q1, q2, dq1, dq2, a1, a2, k):
-    """Scalar ``D acc + C θ̇ + g`` (same arithmetic as :func:`torque_for_acceleration`)."""
-    c2 = math.cos(q2)
-    h = -k[1] * math.sin(q2)
-    d11 = k[0] + 2.0 * k[1] * c2
-    d12 = k[2] + k[1] * c2
-    g2 = k[4] * math.cos(q1 + q2)
-    g1 = k[3] * math.cos(q1) + g2
-    u1 = d11 * a1 + d12 * a2 + h * dq2 * dq1 + h * (dq1 + dq2) * dq2 + g1
-    u2 = d12 * a1 + k[2] * a2 - h * dq1 * dq1 + g2
-    return u1, u2
+    """Scalar ``D acc + C θ̇ + g`` for the compiled laws: `fdd_ftc.arm.analytic.inverse` (the one source,
+    also behind :func:`torque_for_acceleration`) at the angles' ``math`` sines and cosines."""
+    return inverse(dq1, dq2, a1, a2, math.cos(q1), math.cos(q2), math.sin(q2), math.cos(q1 + q2), k)
 
 
 @njit(cache=True, error_model="numpy")
@@ -125,25 +121,10 @@ def torque_for_acceleration(x: np.ndarray, acc: np.ndarray, params: ArmParams) -
     """``u = b(x)⁻¹ (acc − f(x))``: the torque that gives ``θ̈ = acc`` on the nominal (fault-free,
     disturbance-free) model, shape ``(B, 2)``.
 
-    With ``b⁻¹ = D(θ)`` (:func:`fdd_ftc.plant.mass_matrix`) and ``f = −D⁻¹(C θ̇ + g)``
-    (:func:`fdd_ftc.plant.drift`) this is ``D acc + C θ̇ + g``, evaluated here element-wise in closed form
-    (no inverse, no stacking: ~4x faster for small batches). ``tests/test_control_laws.py`` checks it
-    against ``mass_matrix(θ) @ (acc − drift(x))`` to round-off, so it stays the plant's model (D2).
+    With ``b⁻¹ = D(θ)`` and ``f = −D⁻¹(C θ̇ + g)`` this is ``D acc + C θ̇ + g``, the inverse dynamics of the
+    analytic arm (`fdd_ftc.arm.analytic.inverse`, element-wise in closed form: no inverse, no stacking).
     """
-    th2 = x[..., 1]
-    dq1, dq2 = x[..., 2], x[..., 3]
-    a1, a2 = acc[..., 0], acc[..., 1]
-    a, m2l1lc2, c, k1, k2 = arm_constants(params)
-    c2 = np.cos(th2)
-    h = -m2l1lc2 * np.sin(th2)  # D2
-    d11 = a + 2 * m2l1lc2 * c2
-    d12 = c + m2l1lc2 * c2
-    g2 = k2 * np.cos(x[..., 0] + th2)
-    g1 = k1 * np.cos(x[..., 0]) + g2
-    u = np.empty(np.broadcast_shapes(x.shape[:-1] + (2,), acc.shape))
-    u[..., 0] = d11 * a1 + d12 * a2 + h * dq2 * dq1 + h * (dq1 + dq2) * dq2 + g1
-    u[..., 1] = d12 * a1 + c * a2 - h * dq1 * dq1 + g2
-    return u
+    return torque_for_acceleration_of(analytic_arm(params), x, acc)
 
 
 def ntsc_terms(e: np.ndarray, de: np.ndarray, g: NTSCGains) -> tuple[np.ndarray, np.ndarray]:

@@ -50,8 +50,8 @@ from that sample on is NaN (guard flags False, counts frozen).
 
 Model (D3, Eqs. 16-19): ``f_d(x, u) = x + Te [θ̇, θ̈(x, u; ρ)]`` with ρ = 0 for the plain model and the
 random walk ``ρ_{k+1} = ρ_k`` (Eq. 17) for the augmented one; ``F = I + Te ∂ẋ/∂x``. The element formulas of
-``θ̈`` and its derivatives are :func:`acc_terms`, one definition shared with the numpy model (it is kept
-in this file because numba's on-disk cache only notices edits to the compiled function's own file).
+``θ̈`` and its derivatives are `fdd_ftc.arm.analytic.acc_terms`, one definition shared with the numpy model
+(an edit there recompiles this kernel: `fdd_ftc.kernels.cache`).
 
 Outputs: sample ``k0 + j`` of run b goes to ``out[b, io0 + j]`` in the packed layout of
 `fdd_ftc.estimation.ekf.output_layout` (the one definition of where each quantity sits; ``cols`` holds the
@@ -64,6 +64,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from ..arm.analytic import acc_terms
 
 GUARD_PRINTED, GUARD_BIASED, GUARD_OFF, GUARD_FORGETTING_ABS, GUARD_FORGETTING_MAX, GUARD_EIG_CLIP = range(6)
 GUARD_CODES = {"printed": GUARD_PRINTED, "biased": GUARD_BIASED, "off": GUARD_OFF,
@@ -82,49 +84,6 @@ C_X, C_Q, C_R, C_P, C_XI, C_NIS, C_GR, C_GQ = range(len(KERNEL_COLUMNS))
 # icfg entries (int64) and fcfg entries (float64) of ekf_steps
 I_AUG, I_ADAPTIVE, I_ADAPT_R, I_ADAPT_Q, I_GUARD, I_TRIGGER, I_SHAPED = range(7)
 F_TE, F_TAU, F_EIG_R, F_EIG_Q, F_FLOOR_R = 5, 6, 7, 8, 9  # fcfg[0:5] are the arm constants (D2)
-
-
-def acc_terms(w1, w2, u1, u2, r1, r2, s1, c1, s2, c2, s12, c12, consts):
-    """Element formulas of ``θ̈`` and its partial derivatives (`fdd_ftc.estimation.models` docstring).
-
-    Inputs: joint velocities ``w``, torque ``u``, fault ``r`` (0 for the plain model), ``sin``/``cos`` of
-    ``θ1``, ``θ2``, ``θ1 + θ2`` and ``consts = (a, b, c, k1, k2)`` (D2). Plain arithmetic, so it runs on
-    Python floats, on numpy arrays and compiled. Returns ``(acc1, acc2, dq (4), dw (4), dr (4))`` with the
-    2x2 blocks ``∂θ̈/∂θ``, ``∂θ̈/∂θ̇``, ``∂θ̈/∂ρ`` row-major.
-    """
-    a, b, c, k1, k2 = consts[0], consts[1], consts[2], consts[3], consts[4]
-    # D and M = D⁻¹ in closed form (D2)
-    d11 = a + 2.0 * b * c2
-    d12 = c + b * c2
-    det = d11 * c - d12 * d12
-    m11, m12, m22 = c / det, -d12 / det, d11 / det
-    # τ = (I − ρ) u − C θ̇ − g (Eq. 16), C θ̇ = h [2 θ̇1 θ̇2 + θ̇2², −θ̇1²], h = −b sin θ2
-    h = -b * s2
-    cv1_h = 2.0 * w1 * w2 + w2 * w2
-    cv2_h = -w1 * w1
-    g2 = k2 * c12
-    g1 = k1 * c1 + g2
-    t1 = (1.0 - r1) * u1 - h * cv1_h - g1
-    t2 = (1.0 - r2) * u2 - h * cv2_h - g2
-    acc1 = m11 * t1 + m12 * t2
-    acc2 = m12 * t1 + m22 * t2
-    # ∂g/∂θ1 = [−k1 s1 − k2 s12, −k2 s12], ∂g/∂θ2 = [−k2 s12, −k2 s12]
-    ks12 = k2 * s12
-    # column θ1: −M ∂g/∂θ1
-    r1a, r2a = k1 * s1 + ks12, ks12
-    # column θ2: M (−(∂D/∂θ2) θ̈ − ∂(Cθ̇)/∂θ2 − ∂g/∂θ2), ∂D11/∂θ2 = −2 b s2, ∂D12/∂θ2 = −b s2,
-    # ∂(Cθ̇)/∂θ2 = (∂h/∂θ2) [..] with ∂h/∂θ2 = −b cos θ2
-    bs2 = b * s2
-    bc2 = b * c2
-    r1b = bs2 * (2.0 * acc1 + acc2) + bc2 * cv1_h + ks12
-    r2b = bs2 * acc1 + bc2 * cv2_h + ks12
-    dq = (m11 * r1a + m12 * r2a, m11 * r1b + m12 * r2b, m12 * r1a + m22 * r2a, m12 * r1b + m22 * r2b)
-    # ∂θ̈/∂θ̇ = −M ∂(Cθ̇)/∂θ̇, ∂(Cθ̇)/∂θ̇ = h [[2 θ̇2, 2 θ̇1 + 2 θ̇2], [−2 θ̇1, 0]]
-    e11, e12, e21 = 2.0 * h * w2, 2.0 * h * (w1 + w2), -2.0 * h * w1
-    dw = (-(m11 * e11 + m12 * e21), -(m11 * e12), -(m12 * e11 + m22 * e21), -(m12 * e12))
-    # ∂θ̈/∂ρ = −M diag(u)
-    dr = (-m11 * u1, -m12 * u2, -m12 * u1, -m22 * u2)
-    return acc1, acc2, dq, dw, dr
 
 
 _acc_terms = njit(cache=True, error_model="numpy", inline="always")(acc_terms)

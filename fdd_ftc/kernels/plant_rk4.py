@@ -1,6 +1,7 @@
 """Compiled RK4 step of the arm for a batch: the same arithmetic as `fdd_ftc.plant.rk4_step`
 (classical RK4, zero-order hold on u and ρ, D3; disturbance ``dm [sin 2t, cos 2t]``, D6), one loop over
-runs instead of ~150 numpy calls. Agrees with the numpy reference to round-off (tests).
+runs instead of ~150 numpy calls. The acceleration is `fdd_ftc.arm.analytic.forward`, the formula the numpy
+reference evaluates; the two agree to round-off (only ``math`` vs ``np`` sines and cosines differ; tests).
 """
 
 from __future__ import annotations
@@ -10,22 +11,13 @@ import math
 import numpy as np
 from numba import njit
 
+from ..arm.analytic import forward
+
 
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
 def _acc(q1, q2, dq1, dq2, tau1, tau2, k):
-    # k = (a, b, c, g1coef, g2coef): D11 = a + 2b cos q2, D12 = c + b cos q2, D22 = c  (D2)
-    a, b, c, g1c, g2c = k[0], k[1], k[2], k[3], k[4]
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    d11 = a + 2.0 * b * c2
-    d12 = c + b * c2
-    h = -b * s2
-    g2 = g2c * math.cos(q1 + q2)
-    g1 = g1c * math.cos(q1) + g2
-    r1 = tau1 - h * dq2 * dq1 - h * (dq1 + dq2) * dq2 - g1
-    r2 = tau2 + h * dq1 * dq1 - g2
-    inv_det = 1.0 / (d11 * c - d12 * d12)
-    return (c * r1 - d12 * r2) * inv_det, (d11 * r2 - d12 * r1) * inv_det
+    # θ̈ = D⁻¹ (τ − C θ̇ − g) (Eq. 16): the one source `fdd_ftc.arm.analytic.forward`, k = its constants (D2)
+    return forward(dq1, dq2, tau1, tau2, math.cos(q1), math.cos(q2), math.sin(q2), math.cos(q1 + q2), k)
 
 
 @njit(cache=True, error_model="numpy", fastmath=False, inline="always")
