@@ -136,8 +136,13 @@ class PinocchioArm(ArmModel):
 
     # -- batching: pinocchio takes one configuration per call --------------------------------------
     def _rows(self, *arrays):
-        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+        """The inputs as C-contiguous float64 (B, n) rows and their leading shape (no copy when they are)."""
         n = self.n
+        first = arrays[0]
+        if all(isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == first.shape
+               and a.flags.c_contiguous for a in arrays) and first.shape[-1:] == (n,):
+            return first.shape[:-1], [a.reshape(-1, n) for a in arrays]
+        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
         if arrays[0].shape[-1:] != (n,):
             raise ConfigError("q", arrays[0].shape, f"joint arrays must have last axis n = {n}")
         lead = arrays[0].shape[:-1]
