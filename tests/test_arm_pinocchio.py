@@ -121,6 +121,15 @@ def test_batch_equals_single_and_the_fault_model(ur5):
     assert ur5.link_points(q.reshape(5, 1, 6)).shape == (5, 1, 8, 3)
 
 
+def test_an_arm_pickles_for_worker_processes(ur5):
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(ur5))
+    q, dq, tau = _states(6, B=3, seed=7)
+    np.testing.assert_array_equal(copy.forward_dynamics(q, dq, tau), ur5.forward_dynamics(q, dq, tau))
+    assert copy.limits == ur5.limits and copy.joint_names == ur5.joint_names
+
+
 def test_robots_limits_and_drawing():
     ur5 = load("ur5")
     assert ur5.n == 6 and ur5.limits.tau_max == (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)

@@ -134,14 +134,23 @@ class PinocchioArm(ArmModel):
     def __repr__(self) -> str:
         return f"PinocchioArm({self.name!r}, n={self.n})"
 
+    def __getstate__(self):  # for worker processes: the model pickles, the module and the scratch data not
+        return {k: v for k, v in self.__dict__.items() if k not in ("_pin", "_data")}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._pin = _pin()
+        self._data = self.model.createData()
+
     # -- batching: pinocchio takes one configuration per call --------------------------------------
     def _rows(self, *arrays):
-        """The inputs as C-contiguous float64 (B, n) rows and their leading shape (no copy when they are)."""
+        """The inputs as float64 (B, n) arrays with unit-stride rows, and their leading shape (no copy when
+        they already are, e.g. the column slices ``x[:, :n]``, ``x[:, n:]`` of a state)."""
         n = self.n
         first = arrays[0]
         if all(isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == first.shape
-               and a.flags.c_contiguous for a in arrays) and first.shape[-1:] == (n,):
-            return first.shape[:-1], [a.reshape(-1, n) for a in arrays]
+               and a.ndim == 2 and a.strides[1] == 8 for a in arrays) and first.shape[-1:] == (n,):
+            return first.shape[:-1], list(arrays)
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
         if arrays[0].shape[-1:] != (n,):
             raise ConfigError("q", arrays[0].shape, f"joint arrays must have last axis n = {n}")
@@ -157,13 +166,17 @@ class PinocchioArm(ArmModel):
             out[i] = np.triu(M) + np.triu(M, 1).T  # CRBA fills the upper triangle
         return out.reshape(lead + (self.n, self.n))
 
-    def forward_dynamics(self, q, dq, tau):
-        lead, (Q, V, T) = self._rows(q, dq, tau)
-        pin, m, d = self._pin, self.model, self._data
-        out = np.empty_like(Q)
-        for i in range(len(Q)):
-            out[i] = pin.aba(m, d, Q[i], V[i], T[i])
+    def _sweep(self, fn, *arrays):
+        """``fn(model, data, *row)`` for every run: a (..., n) result per run."""
+        lead, rows = self._rows(*arrays)
+        m, d = self.model, self._data
+        out = np.empty_like(rows[0])
+        for i, args in enumerate(zip(*rows)):
+            out[i] = fn(m, d, *args)
         return out.reshape(lead + (self.n,))
+
+    def forward_dynamics(self, q, dq, tau):
+        return self._sweep(self._pin.aba, q, dq, tau)
 
     def forward_dynamics_derivatives(self, q, dq, tau):
         lead, (Q, V, T) = self._rows(q, dq, tau)
@@ -178,20 +191,10 @@ class PinocchioArm(ArmModel):
                                   d_dq.reshape(lead + (n, n)), minv.reshape(lead + (n, n)))
 
     def inverse_dynamics(self, q, dq, ddq):
-        lead, (Q, V, A) = self._rows(q, dq, ddq)
-        pin, m, d = self._pin, self.model, self._data
-        out = np.empty_like(Q)
-        for i in range(len(Q)):
-            out[i] = pin.rnea(m, d, Q[i], V[i], A[i])
-        return out.reshape(lead + (self.n,))
+        return self._sweep(self._pin.rnea, q, dq, ddq)
 
     def gravity(self, q):
-        lead, (Q,) = self._rows(q)
-        pin, m, d = self._pin, self.model, self._data
-        out = np.empty_like(Q)
-        for i in range(len(Q)):
-            out[i] = pin.computeGeneralizedGravity(m, d, Q[i])
-        return out.reshape(lead + (self.n,))
+        return self._sweep(self._pin.computeGeneralizedGravity, q)
 
     def potential_energy(self, q):
         lead, (Q,) = self._rows(q)
