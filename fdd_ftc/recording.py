@@ -79,8 +79,12 @@ class Recording:
     ...     rec.scalars("fdd/a_aekf/rho1", t, rho_hat[:, 0])
     """
 
-    def __init__(self, path: str | Path, experiment: str, seed: int = 0, *, auto_style: bool = True):
+    def __init__(self, path: str | Path, experiment: str, seed: int = 0, *, auto_style: bool = True,
+                 properties: dict | None = None):
+        """``properties``: what the recording was made under (profile, reading, ...), sent as the recording's
+        ``fdd_ftc`` property so the viewer's recording panel names it; deterministic values only."""
         self.path = Path(path)
+        self.properties = dict(properties or {})
         self.experiment = experiment
         self.seed = int(seed)
         self.auto_style = auto_style
@@ -97,6 +101,8 @@ class Recording:
             APPLICATION_ID, recording_id=recording_id(self.experiment, self.seed), send_properties=False
         )
         self.stream.save(str(tmp))
+        if self.properties:
+            self.stream.send_property("fdd_ftc", rr.AnyValues(**{k: str(v) for k, v in self.properties.items()}))
         return self
 
     def __exit__(self, exc_type, exc, tb) -> bool:

@@ -126,3 +126,22 @@ def test_ekf_is_scale_invariant():
     for c in (1e-12, 1e6):
         np.testing.assert_allclose(run("ekf", c), ref, rtol=1e-9, atol=1e-12)
     assert np.max(np.abs(run("a_ekf", 1e-12) - run("a_ekf", 1.0))) > 1e-6
+
+
+def test_recordings_name_their_reading(tmp_path):
+    """Every recording carries the run's profile and reading as its ``fdd_ftc`` property (issue 10)."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fdd_ftc.recording import Recording
+
+    ctx = RunContext(profile="quick", reading="b=0.95")
+    path = tmp_path / "r.rrd"
+    with Recording(path, "e1", seed=0, properties=ctx.recording_properties) as rec:
+        rec.scalars("x", np.arange(3.0), np.zeros(3))
+    rerun = shutil.which("rerun", path=str(Path(sys.executable).parent))
+    printed = subprocess.run([rerun, "rrd", "print", "-vvv", str(path)], capture_output=True, text=True, check=True).stdout
+    assert "/__properties/fdd_ftc" in printed
+    assert "b=0.95" in printed and "quick" in printed

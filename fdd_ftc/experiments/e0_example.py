@@ -54,7 +54,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         "seed0 = first seed; mean and std over the runs that did not diverge.",
     )
     path = ctx.rrd_path("e0")
-    with Recording(path, "e0", seed=seeds[0]) as rec:
+    with Recording(path, "e0", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_simulation(rec, result, "computed_torque", run=0)
         rec.blueprint(simulation_blueprint("computed_torque"))
     return ExperimentResult(tables=[table4(scenario.arm), tracking], recordings=[path], seeds=seeds)

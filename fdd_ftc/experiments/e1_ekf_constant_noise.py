@@ -93,7 +93,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     path = ctx.rrd_path("e1")
     stride = stride_for(t.size)
-    with Recording(path, "e1", seed=seeds[0]) as rec:
+    with Recording(path, "e1", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
         log_error_bands(rec, t, sim.x, results, stride=stride)

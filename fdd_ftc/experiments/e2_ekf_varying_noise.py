@@ -148,7 +148,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     path = ctx.rrd_path("e2")
     stride = stride_for(t.size)
-    with Recording(path, "e2", seed=seeds[0]) as rec:
+    with Recording(path, "e2", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
         changes = [c for c in (CHANGE_ON, CHANGE_OFF) if c <= t[-1]]

@@ -308,7 +308,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)
-    with Recording(path, "e3", seed=seeds[0]) as rec:
+    with Recording(path, "e3", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
         log_fdd_events(rec, t, results, all_metrics, events, stride)

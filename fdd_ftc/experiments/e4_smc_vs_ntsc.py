@@ -288,7 +288,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     claims = _claims(res, mets, u_ref_tv, seeds)
 
     path = ctx.rrd_path("e4")
-    with Recording(path, "e4", seed=seeds[0]) as rec:
+    with Recording(path, "e4", seed=seeds[0], properties=ctx.recording_properties) as rec:
         for case in CASES:
             r0 = res[(case, "ntsc")]
             for (cs, c), r in res.items():

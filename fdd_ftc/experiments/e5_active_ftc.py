@@ -427,7 +427,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                                  Te=sc.Te)
 
     path = ctx.rrd_path("e5")
-    with Recording(path, "e5", seed=seeds[0]) as rec:
+    with Recording(path, "e5", seed=seeds[0], properties=ctx.recording_properties) as rec:
         t = sc.times()
         rec.series("fault/true", t, sc.rho(t), ("rho1", "rho2"))
         rec.series("fdd/threshold", t[[0, -1]], np.tile(thresholds.get(FILTER, PAPER_THRESHOLDS), (2, 1)), ("rho1", "rho2"))

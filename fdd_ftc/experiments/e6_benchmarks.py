@@ -195,7 +195,7 @@ def median_curve(histories: list[np.ndarray]) -> np.ndarray:
 
 def _record(ctx: RunContext, results, functions, methods, prof: Profile) -> None:
     path = ctx.rrd_path("e6")
-    with Recording(path, "e6", seed=ctx.base_seed) as rec:
+    with Recording(path, "e6", seed=ctx.base_seed, properties=ctx.recording_properties) as rec:
         for fn in functions:
             f_min = FUNCTIONS[fn].f_min(prof.dim)
             for m in methods:

@@ -111,7 +111,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         ctx.produced["tuned_gains"] = tuned
 
     path = ctx.rrd_path("e7")
-    with Recording(path, "e7", seed=seeds[0]) as rec:
+    with Recording(path, "e7", seed=seeds[0], properties=ctx.recording_properties) as rec:
         for method in METHODS:
             n_iter = min(len(r.history) for r in results[method])  # same nfev grid for every run (History)
             curves = np.array([r.history.best[:n_iter] for r in results[method]])

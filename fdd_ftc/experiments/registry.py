@@ -81,6 +81,11 @@ class RunContext:
         """The cache of recorded runs a study shares between readings (None outside a study: nothing kept)."""
         return self.produced.setdefault("records", {}) if self.study else None
 
+    @property
+    def recording_properties(self) -> dict:
+        """What every recording names as its ``fdd_ftc`` property: profile, reading, base seed."""
+        return {"profile": self.profile, "reading": self.reading.label, "base_seed": self.base_seed}
+
     def rrd_path(self, name: str) -> Path:
         return self.out_dir / "rrd" / f"{name}.rrd"
 
