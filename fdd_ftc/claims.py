@@ -422,7 +422,10 @@ def claim_from_json(d: dict, where: str = "claim") -> Claim:
         stored = d["verdict"]
     except ConfigError:
         raise
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+    except KeyError as exc:
+        raise ConfigError(where, f"no {exc}", "is not a claim record of this fdd-ftc (written by an older version, or by "
+                                              "hand?); remove the file or choose another --out") from None
+    except (TypeError, ValueError, AttributeError) as exc:
         raise ConfigError(where, type(exc).__name__, f"is not a valid claim record ({exc})") from None
     if stored != claim.verdict:
         raise ConfigError(where, stored, f"the stored verdict does not follow from its own measurements and criterion "

@@ -93,8 +93,10 @@ def test_a_planted_or_malformed_claim_record_is_refused():
         claim_from_json({**d, "verdict": REPRODUCED})
     for broken in ({**d, "criterion": {"bogus": 1}}, {k: v for k, v in d.items() if k != "measurements"},
                    {**d, "measurements": {"x": {"value": "two"}}}):
-        with pytest.raises(ConfigError, match="not a valid claim record"):
+        with pytest.raises(ConfigError, match="not a valid claim record|not a claim record of this fdd-ftc"):
             claim_from_json(broken)
+    with pytest.raises(ConfigError, match="older version"):  # a record without measurements: an older format
+        claim_from_json({k: v for k, v in d.items() if k != "measurements"})
 
 
 def _store(out, eid, claims, profile="quick"):
