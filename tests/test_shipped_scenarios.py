@@ -15,7 +15,7 @@ from fdd_ftc.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted((ROOT / "reproduce/scenarios").glob("*.toml"))
-NEW = ("near_total_loss", "simultaneous_faults", "fault_during_noise_change")
+NEW = ("near_total_loss", "simultaneous_faults", "fault_during_noise_change", "sensor_dropouts")
 
 
 def load(name: str) -> Scenario:
@@ -91,3 +91,32 @@ def test_a_shipped_scenario_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sim.rrd"
     assert main(["simulate", str(short), "--out", str(out), "--seeds", "1", "--no-progress"]) == 0, capsys.readouterr().err
     assert "truth/theta1" in recorded_entities(out)
+
+
+def test_sensor_dropouts_reach_the_filter_as_missing_samples():
+    """The dropout scenario loses samples (NaN in y; encoder 2 out on [6, 7) s). The AEKF in the loop (true R,
+    Q̂0 = 1e-6) predicts through them: random dropouts cost it almost nothing before the fault, and it still
+    diagnoses ρ1 = 0.5 after it as well as with a perfect sensor."""
+    from fdd_ftc.estimation import make_filter
+    from fdd_ftc.sensor import SensorConfig
+
+    sc = load("sensor_dropouts")
+
+    def run(s):
+        est = make_filter("aekf", Te=s.Te, x0=(*s.x_hat0, 0.0, 0.0), Q0=1e-6, R0=1e-3, params=s.arm)
+        return simulate(s, ComputedTorque(s.arm), seeds=s.seeds[:1], estimator=est)
+
+    full, plain = run(sc), run(sc.with_(sensor=SensorConfig()))
+    random_only = run(sc.with_(sensor=SensorConfig(dropout_probability=sc.sensor.dropout_probability)))
+    lost = np.isnan(full.y[0])
+    out = (full.t >= 6.0) & (full.t < 7.0)
+    assert lost[out, 1].all() and not lost[out, 0].all()
+    assert 0.005 < lost[~out].mean() < 0.04  # ~2 % at random elsewhere
+    assert np.all(np.isfinite(full.x_hat)) and not full.diverged.any()
+    pre = (full.t > 1.0) & (full.t < 10.0)
+    angle_err = lambda r: np.abs(r.x_hat[0, :, :2] - r.x[0, :, :2])[pre].max()
+    assert angle_err(random_only) < 1.2 * angle_err(plain) + 1e-3
+    assert angle_err(full) < 0.3  # rad, through the outage and the spikes
+    late = full.t > 12.0
+    for r in (full, plain):
+        assert np.abs(r.rho_hat[0] - r.rho)[late].max() < 0.05
