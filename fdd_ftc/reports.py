@@ -143,7 +143,7 @@ def markdown_table(frame: pd.DataFrame) -> str:
     """The frame as a markdown table. A NaN cell reads "–" (not applicable), except in a row with diverged runs
     (:data:`DIVERGED_COL` > 0), where it reads "diverged (first at t = … s)": a diverged run never looks like n/a."""
     frame = _flat(frame)
-    header = "| " + " | ".join(_escape(str(c)) for c in frame.columns) + " |"
+    header = "| " + " | ".join(str(c).replace("|", "\\|") for c in frame.columns) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
     cols = list(frame.columns)
     rows = []
@@ -160,12 +160,7 @@ def markdown_table(frame: pd.DataFrame) -> str:
 def _cell(v, nan_text: str) -> str:
     if isinstance(v, (float, np.floating)) and math.isnan(v):
         return nan_text
-    return _escape(format_value(v))
-
-
-def _escape(text: str) -> str:
-    """A ``|`` inside a cell (``|ρ̂i|``) would end the cell: escaped, as GitHub's Markdown reads it."""
-    return text.replace("|", "\\|").replace("\n", " ")
+    return format_value(v)  # escapes a "|" inside the cell
 
 
 def table_markdown(table: Table, prov: Provenance) -> str:
