@@ -100,7 +100,7 @@ def split(items: Sequence, parts: int) -> list[list]:
 # --- interrupts ---------------------------------------------------------------------------------------------
 
 @contextlib.contextmanager
-def sigint_shielded():
+def sigint_shielded(stops=None):
     """Start processes and threads in here so that they never receive SIGINT.
 
     SIGINT is blocked in this thread: a child process and a new thread inherit the mask, across exec too, and
@@ -118,9 +118,10 @@ def sigint_shielded():
     resource_tracker.ensure_running()
     main = threading.current_thread() is threading.main_thread()
     noted: list[int] = []
-    # SIGTERM too (the CLI treats it as Ctrl-C): a worker must not die of it while it starts, nor this process
-    # raise in the middle of starting a worker (the worker would read a truncated start-up message)
-    stops = {signal.SIGINT, signal.SIGTERM}
+    # ``stops``: the signals held back (default SIGINT). The local pool adds SIGTERM (the CLI treats it as
+    # Ctrl-C): this process must not raise in the middle of starting a worker (the worker would read a
+    # truncated start-up message); its workers unblock both once started (:func:`_ignore_sigint`)
+    stops = set(stops or {signal.SIGINT})
     old_handlers = {sig: signal.getsignal(sig) for sig in stops} if main else {}
     for sig in old_handlers:
         signal.signal(sig, lambda signum, frame: noted.append(signum))
@@ -136,8 +137,11 @@ def sigint_shielded():
 
 
 def _ignore_sigint() -> None:
-    """Worker initializer: ignore SIGINT (a second guard, for workers started outside :func:`sigint_shielded`)."""
+    """Worker initializer: ignore SIGINT (the caller handles Ctrl-C and stops the workers), then unblock what
+    :func:`sigint_shielded` held back, so that SIGTERM (``terminate``) ends a worker again."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 # --- the package the workers run ----------------------------------------------------------------------------
@@ -200,7 +204,7 @@ class LocalPool:
             return
         pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint)
         try:
-            with sigint_shielded():  # map() submits every item at once, which starts the workers
+            with sigint_shielded({signal.SIGINT, signal.SIGTERM}):  # map() submits every item, starting the workers
                 results = pool.map(fn, items, chunksize=1)
             yield from results
         except BaseException:  # an error in a task, KeyboardInterrupt, or the consumer stopped early

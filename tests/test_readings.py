@@ -145,3 +145,20 @@ def test_recordings_name_their_reading(tmp_path):
     printed = subprocess.run([rerun, "rrd", "print", "-vvv", str(path)], capture_output=True, text=True, check=True).stdout
     assert "/__properties/fdd_ftc" in printed
     assert "b=0.95" in printed and "quick" in printed
+
+
+def test_study_cells_in_worker_processes_equal_cells_in_process(tmp_path):
+    """The study spreads its E1-E5 cells over worker processes (fdd_ftc.parallel): each cell's claims equal the
+    same cell judged in this process, numbers included."""
+    from fdd_ftc.experiments.readings_study import _judge_all
+
+    work = [(Reading.parse("b=0.95"), "one axis", "e1"), (Reading.parse("ntsc_phi=0.1"), "one axis", "e4")]
+    ctx = RunContext(profile="quick", jobs=2)
+    remote = _judge_all(ctx, work, str(tmp_path))  # no tuned gains handed on: the worker's E4 tunes them itself
+    local = [_claims(RunContext(profile="quick"), eid, r, str(tmp_path)) for r, _, eid in work]
+    for got, want in zip(remote, local):
+        assert [c.id for c in got] == [c.id for c in want]
+        for a, b in zip(got, want):
+            assert a.verdict == b.verdict
+            for k in a.measurements:
+                np.testing.assert_array_equal(a.measurements[k].array, b.measurements[k].array, err_msg=f"{a.id}.{k}")

@@ -66,6 +66,51 @@ def _claims(ctx: RunContext, eid: str, reading: Reading, tmp: str) -> list:
     return result.claims
 
 
+# experiments whose cells run in this process: they spread their own work over ctx.jobs (E6's optimisation
+# runs, E7's tuning runs) and reuse what this invocation already computed (ctx.produced["e6_runs"])
+IN_PROCESS = ("e6", "e7")
+_WORKER: dict = {}  # per worker process: the study's shared records and a scratch folder, across its cells
+
+
+def _judge_all(ctx: RunContext, work, tmp: str) -> list[list]:
+    """The claims of every (reading, kind, experiment) of ``work``, in order. Cells of E1-E5 go to
+    ``ctx.jobs`` worker processes (or the Dask cluster of ``--scheduler``) through :func:`_cell_worker`: each
+    is a pure function of its inputs (profile, seeds, reading, the tuned gains), so where it runs changes no
+    number. E6/E7 cells run here (module constant ``IN_PROCESS``)."""
+    from ..parallel import map_items
+
+    fields = dict(profile=ctx.profile, seeds=ctx.seeds, base_seed=ctx.base_seed, gains=ctx.gains)
+    handed = {"tuned_gains": ctx.produced.get("tuned_gains")}  # E4/E5 use the gains of this invocation's tuning
+    remote = [i for i, (_, _, eid) in enumerate(work) if eid not in IN_PROCESS]
+    out: list = [None] * len(work)
+    tasks = [(work[i][2], work[i][0].label, fields, handed) for i in remote]
+    bar = dict(total=len(work), desc="readings study (reading, experiment)", unit="run")
+    with ctx.progress_bar(**bar) as progress:
+        for i, (claims, seeds) in zip(remote, map_items(_cell_worker, tasks, ctx.jobs)):
+            out[i] = claims
+            ctx.produced.setdefault("study_seeds", set()).update(seeds)
+            progress.update(1)
+        for i, (r, _, eid) in enumerate(work):
+            if out[i] is None:
+                out[i] = _claims(ctx, eid, r, tmp)
+                progress.update(1)
+    return out
+
+
+def _cell_worker(task) -> tuple[list, list]:
+    """One study cell in a worker: ``(claims, seeds)`` of experiment ``eid`` under ``reading``."""
+    eid, reading, fields, handed = task
+    produced = _WORKER.setdefault(("produced", tuple(sorted(fields.items()))), {})
+    for key, value in handed.items():
+        if value is not None:
+            produced.setdefault(key, value)
+    if "tmp" not in _WORKER:
+        _WORKER["tmp"] = tempfile.TemporaryDirectory(prefix="fdd-ftc-readings-worker-")
+    ctx = RunContext(**fields, reading=reading, out_dir=_WORKER["tmp"].name, study=True, jobs=1, produced=produced)
+    result = get_experiment(eid).run(ctx)
+    return result.claims, list(result.seeds)
+
+
 def literal_claims(ctx: RunContext, eid: str, tmp: str) -> list:
     """The literal claims of ``eid``: those this invocation already judged, else judged here."""
     done = ctx.produced.get("claims", {}).get(eid)
@@ -161,8 +206,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                 statements[c.id] = c.statement
                 cells.append(_cell(c, "literal", "literal", eid, c.verdict))
         work = [(r, kind, eid) for r, kind, es in plan for eid in es]
-        for r, kind, eid in ctx.progress_bar(work, desc="readings study (reading, experiment)", unit="run"):
-            for c in _claims(ctx, eid, r, tmp):
+        for (r, kind, eid), claims in zip(work, _judge_all(ctx, work, tmp)):
+            for c in claims:
                 cells.append(_cell(c, r.label, kind, eid, literal[eid][c.id].verdict))
         chosen, selection = working_reading(ctx)
         print(f"readings study: working estimator for E5 = {chosen.label}", file=sys.stderr)
