@@ -23,7 +23,7 @@ from fdd_ftc.report_page import claim_rows, write_overview
 
 # what each experiment promises to draw (module docstrings / fdd_ftc.figures table); the page shows them all
 PROMISED = {
-    "e1": ["e1_fig4_states"], "e2": ["e2_fig5_states"], "e3": ["e3_fig6_fault_estimates"],
+    "e1": ["e1_fig4_states"], "e2": ["e2_fig5_states"], "e3": ["e3_fdd_roc", "e3_fig6_fault_estimates"],
     "e4": ["e4_faults_smc_vs_ntsc", "e4_nominal_smc_vs_ntsc"], "e5": ["e5_active_ftc"],
     "e6": ["e6_table3_convergence"], "e7": ["e7_fig3_tuning_convergence"],
 }
