@@ -163,3 +163,20 @@ def test_a_run_never_changes_with_what_an_earlier_run_left_in_out(tmp_path, fdd_
     done = fdd_ftc_cli("reproduce", "e4", "--profile", "quick", "--out", tmp_path / "bad", "--gains", tmp_path / "bad.json",
                        "--no-progress")
     assert done.returncode == 2 and "beta" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_survivors_of_mutation_testing_any_all_known_false_reasons_and_shape_errors():
+    """Gaps `make mutants` found in the evaluator: an 'any' comparison with every entry known and none holding
+    is false (not unknown); the reasons of an unknown verdict name the non-finite measurement and only that;
+    mismatched operand shapes are a ConfigError naming the criterion."""
+    from fdd_ftc.claims import evaluate
+
+    assert judge(Compare("x", "<", 1.0, over="any"), ms(x=[2.0, 3.0])) == NOT_REPRODUCED
+    t, u = Compare("a", "<", 1), Compare("c", "<", 1)
+    value, why = evaluate(AllOf((t, u)), ms(a=0.0, c=[np.nan, 0.0]))
+    assert value is None and why == ["c is not finite in 1 of 2 entries"]
+    assert evaluate(AllOf((t, t)), ms(a=0.0))[1] == []
+    assert evaluate(Compare("x", "<", 1.0), {})[1] == ["x not measured"]
+    with pytest.raises(ConfigError) as err:
+        judge(Compare("x", "<", "y"), ms(x=[1.0, 2.0], y=[1.0, 2.0, 3.0]))
+    assert err.value.field == "criterion" and err.value.value == "x < y" and "(2,) and (3,)" in err.value.rule
