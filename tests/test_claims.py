@@ -180,3 +180,20 @@ def test_survivors_of_mutation_testing_any_all_known_false_reasons_and_shape_err
     with pytest.raises(ConfigError) as err:
         judge(Compare("x", "<", "y"), ms(x=[1.0, 2.0], y=[1.0, 2.0, 3.0]))
     assert err.value.field == "criterion" and err.value.value == "x < y" and "(2,) and (3,)" in err.value.rule
+
+
+@pytest.mark.parametrize("build, field, value", [
+    (lambda: Compare("x", "~", 1.0), "criterion.op", "~"),
+    (lambda: Compare("x", "<", 1.0, over="most"), "criterion.over", "most"),
+    (lambda: AllOf(()), "criterion", "AllOf()"),
+    (lambda: AnyOf(()), "criterion", "AnyOf()"),
+])
+def test_a_malformed_criterion_is_an_error_naming_its_field(build, field, value):
+    with pytest.raises(ConfigError) as err:
+        build()
+    assert err.value.field == field and err.value.value == value
+
+
+def test_measurements_keep_scalars_scalar_and_arrays_as_lists():
+    assert Measurement(True).value == 1.0 and isinstance(Measurement(np.float32(0.5)).value, float)
+    assert Measurement(np.array([[1, 2], [3, 4]])).value == [[1.0, 2.0], [3.0, 4.0]]
