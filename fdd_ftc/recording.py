@@ -103,6 +103,7 @@ class Recording:
         self.stream.save(str(tmp))
         if self.properties:
             self.stream.send_property("fdd_ftc", rr.AnyValues(**{k: str(v) for k, v in self.properties.items()}))
+            self.stream.flush()  # batched like `log`: see `_log_static`
         return self
 
     def __exit__(self, exc_type, exc, tb) -> bool:
@@ -140,8 +141,15 @@ class Recording:
     def _path(self, entity: str) -> str:
         return self.prefix + entity.lstrip("/")
 
+    def _log_static(self, path: str, archetype) -> None:
+        """``log`` goes through the stream's batcher thread, ``send_columns`` straight to the file: flushing after
+        each ``log`` keeps the file's chunk order the program's order, not the batcher's timing (without it the
+        same seed gave the same data in a different chunk order, and ``rerun rrd compare`` failed, CI 2026-12-17)."""
+        self.stream.log(path, archetype, static=True)
+        self.stream.flush()
+
     def _send_style(self, entity: str, names, colors, widths) -> None:
-        self.stream.log(entity, rr.SeriesLines(names=list(names), colors=list(colors), widths=list(widths)), static=True)
+        self._log_static(entity, rr.SeriesLines(names=list(names), colors=list(colors), widths=list(widths)))
 
     def style(self, entity: str, *, names, colors, widths=None) -> None:
         """Name and colour the series of ``entity`` (one entry per scalar instance), static."""
@@ -228,7 +236,7 @@ class Recording:
         if values.shape != times.shape:
             raise ValueError(f"{entity}: {values.shape[0]} values for {times.shape[0]} times")
         path = self._path(entity)
-        self.stream.log(path, rr.SeriesPoints(names=[name], colors=[color], markers=[marker], marker_sizes=[size]), static=True)
+        self._log_static(path, rr.SeriesPoints(names=[name], colors=[color], markers=[marker], marker_sizes=[size]))
         self._styled.add(path)
         if times.size:
             self.stream.send_columns(path, indexes=[self._index(times, timeline)], columns=rr.Scalars.columns(scalars=values))
@@ -316,7 +324,7 @@ class Recording:
 
     def static(self, entity: str, archetype) -> None:
         """Log ``archetype`` (e.g. ``rr.LineStrips2D.from_fields(colors=...)``) static at ``entity`` (prefixed)."""
-        self.stream.log(self._path(entity), archetype, static=True)
+        self._log_static(self._path(entity), archetype)
 
     def blueprint(self, blueprint: rrb.Blueprint) -> None:
         self.stream.send_blueprint(blueprint)

@@ -52,6 +52,27 @@ def test_e0_recording_is_valid_reproducible_and_named_per_spec(e0_twice, rerun_c
         assert (e0_twice[0] / "tables" / name).read_text() == (e0_twice[1] / "tables" / name).read_text()
 
 
+def test_chunk_order_does_not_depend_on_timing(tmp_path, rerun_cli):
+    """Batched logs (properties, styles) and direct columns land in program order however slow the program is:
+    one file written at full speed, one with pauses longer than the batcher's tick after every call."""
+    import rerun as rr
+    import time
+
+    def write(path, pause):
+        with Recording(path, "e99", properties={"profile": "quick"}) as rec:
+            time.sleep(pause)
+            rec.scalars("a", [0.0, 1.0], [1.0, 2.0], method="ekf")
+            time.sleep(pause)
+            rec.static("arm", rr.LineStrips2D.from_fields(colors=[(1, 2, 3)]))
+            time.sleep(pause)
+            rec.scalars("b", [0.0, 1.0], [3.0, 4.0])
+
+    write(tmp_path / "fast.rrd", 0.0)
+    write(tmp_path / "slow.rrd", 0.3)
+    check = rerun_cli("rrd", "compare", tmp_path / "fast.rrd", tmp_path / "slow.rrd")
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
 def test_list_prints_one_experiment_a_line(fdd_ftc_cli):
     done = fdd_ftc_cli("list")
     assert done.returncode == 0

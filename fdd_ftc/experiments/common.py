@@ -305,7 +305,7 @@ SENSITIVITY_NOTES = (
 def log_arm(rec: Recording, entity: str, t: np.ndarray, theta: np.ndarray, arm, Te: float, color) -> None:
     """The arm as 2-D line strips over time, downsampled to ~50 Hz, in a fixed colour."""
     rec.line_strips(entity, *arm_strips(t, theta, arm, Te))
-    rec.stream.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=[0.015]), static=True)
+    rec.static(entity, rr.LineStrips2D.from_fields(colors=[color], radii=[0.015]))
 
 
 # -- recordings beyond seed 0 and Monte Carlo bands (issue 11) ------------------------------------------------
