@@ -322,7 +322,7 @@ def _cmd_reproduce(args) -> int:
             print(f"[{eid}] running ({ctx.profile} profile)...", file=sys.stderr, flush=True)
             result, written, elapsed = run_experiment(eid, ctx)
             _check_interrupted()
-            record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs)
+            record_timing(ctx.out_dir, ctx.profile, eid, elapsed, ctx.jobs, result.parts)
             print(f"[{eid}] done in {elapsed:.1f} s", file=sys.stderr, flush=True)
             for path in written:
                 print(path, flush=True)

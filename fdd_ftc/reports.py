@@ -303,7 +303,8 @@ def summarise(values, diverged=None) -> dict[str, float]:
 
 
 def read_timings_file(path: Path) -> dict[str, dict]:
-    """One stored timings file, validated (``{experiment: {"seconds", "jobs", "machine"}}``); ConfigError if not."""
+    """One stored timings file, validated (``{experiment: {"seconds", "jobs", "machine"[, "parts"]}}``, ``parts``
+    ``{name: seconds}``); ConfigError if not."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -311,9 +312,12 @@ def read_timings_file(path: Path) -> dict[str, dict]:
         raise ConfigError("timings file", str(path), f"cannot be read as JSON ({exc}); remove it or choose another --out") from None
     ok = isinstance(data, dict) and all(
         isinstance(row, dict) and isinstance(row.get("seconds"), (int, float)) and not isinstance(row.get("seconds"), bool)
-        and isinstance(row.get("jobs"), int) and isinstance(row.get("machine"), str) for row in data.values())
+        and isinstance(row.get("jobs"), int) and isinstance(row.get("machine"), str)
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in _dict(row.get("parts", {})).values())
+        for row in data.values())
     if not ok:
-        raise ConfigError("timings file", str(path), "needs {experiment: {seconds, jobs, machine}}; remove it or choose another --out")
+        raise ConfigError("timings file", str(path), "needs {experiment: {seconds, jobs, machine[, parts {name: seconds}]}}; "
+                          "remove it or choose another --out")
     return data
 
 
@@ -325,20 +329,29 @@ def check_output_folder(out_dir: Path) -> None:
         read_timings_file(f)
 
 
-def record_timing(out_dir: Path, profile: str, experiment: str, seconds: float, jobs: int) -> list[Path]:
+def _dict(value):
+    return value if isinstance(value, dict) else {None: None}  # a non-dict ``parts`` fails the check above
+
+
+def record_timing(out_dir: Path, profile: str, experiment: str, seconds: float, jobs: int,
+                  parts: dict[str, float] | None = None) -> list[Path]:
     """Keep the wall time of the latest run of each experiment per profile, and render ``timings.md``.
 
+    ``parts``: wall seconds of the experiment's named parts (``ExperimentResult.parts``), listed under it.
     Timings are kept apart from the tables: they depend on the machine, the tables only on code and seeds.
     """
     out_dir = Path(out_dir)
     store = out_dir / "timings" / f"{profile}.json"
     data = read_timings_file(store) if store.exists() else {}
     data[experiment] = {"seconds": round(float(seconds), 2), "jobs": int(jobs), "machine": f"{platform.machine()}, {_cores()} cores"}
+    if parts:
+        data[experiment]["parts"] = {name: round(float(s), 2) for name, s in parts.items()}
     written = [write_text_atomic(store, json.dumps(data, indent=2, sort_keys=True) + "\n")]
     lines = ["# Wall time of each experiment (latest run)", "", "| profile | experiment | seconds | jobs | machine |", "|---|---|---|---|---|"]
     for f in sorted((out_dir / "timings").glob("*.json")):
         for eid, row in sorted(read_timings_file(f).items()):
             lines.append(f"| {f.stem} | {eid} | {row['seconds']:.1f} | {row['jobs']} | {row['machine']} |")
+            lines += [f"| {f.stem} | {eid} · {format_value(name)} | {s:.1f} | | |" for name, s in row.get("parts", {}).items()]
     written.append(write_text_atomic(out_dir / "timings.md", "\n".join(lines) + "\n"))
     return written
 

@@ -173,3 +173,20 @@ def test_a_quick_run_never_writes_over_the_paper_reports(tmp_path, fdd_ftc_cli):
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "reports/quick/tables/e0_example_tracking.md").is_file()
     assert not (tmp_path / "reports/tables").exists()
+
+
+def test_timings_keep_named_parts_and_refuse_malformed_ones(tmp_path):
+    import json
+
+    from fdd_ftc.errors import ConfigError
+    from fdd_ftc.reports import check_output_folder, read_timings_file, record_timing
+
+    record_timing(tmp_path, "quick", "readings", 12.345, 2, {"e6: 3 cells, in process": 7.0, "a|b": 1.25})
+    stored = read_timings_file(tmp_path / "timings/quick.json")["readings"]
+    assert stored["seconds"] == 12.35 and stored["parts"] == {"e6: 3 cells, in process": 7.0, "a|b": 1.25}
+    md = (tmp_path / "timings.md").read_text()
+    assert "| quick | readings · e6: 3 cells, in process | 7.0 | | |" in md and "a\\|b" in md
+    for bad in ({"x": "7"}, ["x"], {"x": True}):
+        (tmp_path / "timings/quick.json").write_text(json.dumps({"e1": {"seconds": 1.0, "jobs": 1, "machine": "m", "parts": bad}}))
+        with pytest.raises(ConfigError, match="timings file"):
+            check_output_folder(tmp_path)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import sys
 import tempfile
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -72,33 +73,38 @@ IN_PROCESS = ("e6", "e7")
 _WORKER: dict = {}  # per worker process: the study's shared records and a scratch folder, across its cells
 
 
-def _judge_all(ctx: RunContext, work, tmp: str) -> list[list]:
-    """The claims of every (reading, kind, experiment) of ``work``, in order. Cells of E1-E5 go to
-    ``ctx.jobs`` worker processes (or the Dask cluster of ``--scheduler``) through :func:`_cell_worker`: each
-    is a pure function of its inputs (profile, seeds, reading, the tuned gains), so where it runs changes no
-    number. E6/E7 cells run here (module constant ``IN_PROCESS``)."""
+def _judge_all(ctx: RunContext, work, tmp: str) -> tuple[list[list], list[float]]:
+    """The claims of every (reading, kind, experiment) of ``work``, in order, and the wall seconds each cell took.
+    Cells of E1-E5 go to ``ctx.jobs`` worker processes (or the Dask cluster of ``--scheduler``) through
+    :func:`_cell_worker`: each is a pure function of its inputs (profile, seeds, reading, the tuned gains), so where
+    it runs changes no number (its seconds are those of its worker, the cells running ``ctx.jobs`` at a time).
+    E6/E7 cells run here (module constant ``IN_PROCESS``)."""
     from ..parallel import map_items
 
     fields = dict(profile=ctx.profile, seeds=ctx.seeds, base_seed=ctx.base_seed, gains=ctx.gains)
     handed = {"tuned_gains": ctx.produced.get("tuned_gains")}  # E4/E5 use the gains of this invocation's tuning
     remote = [i for i, (_, _, eid) in enumerate(work) if eid not in IN_PROCESS]
     out: list = [None] * len(work)
+    seconds = [0.0] * len(work)
     tasks = [(work[i][2], work[i][0].label, fields, handed) for i in remote]
     bar = dict(total=len(work), desc="readings study (reading, experiment)", unit="run")
     with ctx.progress_bar(**bar) as progress:
-        for i, (claims, seeds) in zip(remote, map_items(_cell_worker, tasks, ctx.jobs)):
-            out[i] = claims
+        for i, (claims, seeds, took) in zip(remote, map_items(_cell_worker, tasks, ctx.jobs)):
+            out[i], seconds[i] = claims, took
             ctx.produced.setdefault("study_seeds", set()).update(seeds)
             progress.update(1)
         for i, (r, _, eid) in enumerate(work):
             if out[i] is None:
+                start = time.perf_counter()
                 out[i] = _claims(ctx, eid, r, tmp)
+                seconds[i] = time.perf_counter() - start
                 progress.update(1)
-    return out
+    return out, seconds
 
 
-def _cell_worker(task) -> tuple[list, list]:
-    """One study cell in a worker: ``(claims, seeds)`` of experiment ``eid`` under ``reading``."""
+def _cell_worker(task) -> tuple[list, list, float]:
+    """One study cell in a worker: ``(claims, seeds, wall seconds)`` of experiment ``eid`` under ``reading``."""
+    start = time.perf_counter()
     eid, reading, fields, handed = task
     produced = _WORKER.setdefault(("produced", tuple(sorted(fields.items()))), {})
     for key, value in handed.items():
@@ -108,7 +114,7 @@ def _cell_worker(task) -> tuple[list, list]:
         _WORKER["tmp"] = tempfile.TemporaryDirectory(prefix="fdd-ftc-readings-worker-")
     ctx = RunContext(**fields, reading=reading, out_dir=_WORKER["tmp"].name, study=True, jobs=1, produced=produced)
     result = get_experiment(eid).run(ctx)
-    return result.claims, list(result.seeds)
+    return result.claims, list(result.seeds), time.perf_counter() - start
 
 
 def literal_claims(ctx: RunContext, eid: str, tmp: str) -> list:
@@ -199,21 +205,30 @@ def run(ctx: RunContext) -> ExperimentResult:
     experiments = sorted({e for _, _, es in plan for e in es} | {"e5"})
     cells, statements = [], {}
     with tempfile.TemporaryDirectory(prefix="fdd-ftc-readings-") as tmp:
-        literal = {}
+        literal, parts = {}, {}
+        start = time.perf_counter()
         for eid in ctx.progress_bar(experiments, desc="readings study: literal claims", unit="experiment"):
             literal[eid] = {c.id: c for c in literal_claims(ctx, eid, tmp)}
             for c in literal[eid].values():
                 statements[c.id] = c.statement
                 cells.append(_cell(c, "literal", "literal", eid, c.verdict))
+        parts["literal claims (not run again when this invocation judged them)"] = time.perf_counter() - start
         work = [(r, kind, eid) for r, kind, es in plan for eid in es]
-        for (r, kind, eid), claims in zip(work, _judge_all(ctx, work, tmp)):
+        judged, seconds = _judge_all(ctx, work, tmp)
+        for (r, kind, eid), claims in zip(work, judged):
             for c in claims:
                 cells.append(_cell(c, r.label, kind, eid, literal[eid][c.id].verdict))
+        for eid in sorted({e for _, _, e in work}):
+            took = [s for (_, _, e), s in zip(work, seconds) if e == eid]
+            where = "in process" if eid in IN_PROCESS else f"in {ctx.jobs} worker(s)"
+            parts[f"{eid}: {len(took)} cells, {where}"] = sum(took)
+        start = time.perf_counter()
         chosen, selection = working_reading(ctx)
         print(f"readings study: working estimator for E5 = {chosen.label}", file=sys.stderr)
         for c in _claims(ctx, "e5", chosen, tmp):
             cells.append({**_cell(c, WORKING, "working estimator", "e5", literal["e5"][c.id].verdict), "reading": WORKING})
             cells[-1]["deciding"] = f"[{chosen.label}] " + cells[-1]["deciding"]
+        parts["e5 working estimator: selection runs and E5 under it"] = time.perf_counter() - start
     frame = pd.DataFrame(cells)
     summary = robustness(frame, statements)
     n_rob = int((summary.status == "robust").sum())
@@ -242,5 +257,5 @@ def run(ctx: RunContext) -> ExperimentResult:
     figures = {"readings_claims_matrix": claims_matrix(verdict_frame(frame), title=(
         f"Claims x readings: {head} Columns: the literal reading, each reading of one ambiguous point, and E5 with "
         "the working estimator; blank: the reading cannot affect that claim's experiment."))}
-    return ExperimentResult(tables=tables, claims=[], recordings=[], seeds=seeds, figures=figures,
+    return ExperimentResult(tables=tables, claims=[], recordings=[], seeds=seeds, figures=figures, parts=parts,
                             inputs={"readings": f"{len(plan)} readings (one axis at a time, guard × Q̂ × b) + E5's working estimator"})

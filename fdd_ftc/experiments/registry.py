@@ -103,6 +103,9 @@ class ExperimentResult:
     # {file stem: matplotlib Figure} (`fdd_ftc.figures`); the runner writes each as <out>/figures/<stem>.png, the
     # stem starting with the experiment id so the report page (`fdd_ftc.report_page`) files it under its experiment
     figures: dict = field(default_factory=dict)
+    # {part: wall seconds} of a long experiment's named parts (the readings study: per experiment its cells took);
+    # machine-dependent, so written to the timings only (`fdd_ftc.reports.record_timing`), never to a table
+    parts: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
