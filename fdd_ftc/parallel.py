@@ -203,11 +203,22 @@ class LocalPool:
             yield from map(fn, items)
             return
         pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint)
+        given = 0
         try:
             with sigint_shielded({signal.SIGINT, signal.SIGTERM}):  # map() submits every item, starting the workers
                 results = pool.map(fn, items, chunksize=1)
-            yield from results
-        except BaseException:  # an error in a task, KeyboardInterrupt, or the consumer stopped early
+            for result in results:
+                given += 1
+                yield result
+        except GeneratorExit:  # the consumer stopped asking: early (stop the work) or after the last result
+            # (e.g. ``zip(indices, map(...))`` never asks past the end): then the workers are idle and end cleanly;
+            # terminating them there left semaphores behind (resource_tracker's "leaked semaphore" warning)
+            if given == len(items):
+                pool.shutdown(wait=True)
+            else:
+                _stop(pool)
+            raise
+        except BaseException:  # an error in a task, KeyboardInterrupt
             _stop(pool)
             raise
         pool.shutdown(wait=True)

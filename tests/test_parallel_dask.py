@@ -217,3 +217,19 @@ def test_readme_cluster_commands(tmp_path, fdd_ftc_cli):
     assert local.returncode == 0, local.stderr
     ref = _tables_and_claims(tmp_path / "pool")
     assert ref and _tables_and_claims(tmp_path / "cluster") == ref
+
+
+def test_local_pool_ends_idle_workers_cleanly_and_stops_busy_ones(monkeypatch):
+    """A consumer that takes every result but never asks past the end (``zip(indices, map(...))``) leaves idle
+    workers: they are shut down, not terminated (terminating them leaked semaphores); a consumer that stops early
+    still stops the pending work."""
+    stopped = []
+    real_stop = parallel._stop
+    monkeypatch.setattr(parallel, "_stop", lambda pool: (stopped.append(pool), real_stop(pool)))
+    items = list(range(6))
+    got = [r for _, r in zip(items, parallel.LocalPool().map(_draw, items, 2))]
+    assert len(got) == 6 and not stopped
+    early = parallel.LocalPool().map(_draw, items, 2)
+    first = next(early)
+    early.close()
+    assert len(stopped) == 1 and np.array_equal(first, _draw(0))
