@@ -226,7 +226,8 @@ def test_e6_needs_more_than_half_of_thirteen_functions():
                        for m in ("it2fsbo", "sbo", "ga", "pso", "de")])
     ranks = pd.DataFrame([{"algorithm": m, "mean_rank": r, "it2fsbo_significantly_better": w, "it2fsbo_significantly_worse": 0}
                           for m, r, w in (("it2fsbo", 1.0, 0), ("sbo", 2.0, 7), ("ga", 3.0, 0), ("pso", 4.0, 0), ("de", 5.0, 0))])
-    beats, competitive = claims(t3, ranks, 13)
+    friedman = pd.DataFrame([{"chi2": 40.0, "p": 1e-8, "critical_difference": 1.69}])
+    beats, competitive = claims(t3, ranks, 13, friedman)
     assert expression(beats.criterion) == "all(wins > 6.5)" and beats.verdict == REPRODUCED
     assert beats.with_measurements(wins=6).verdict == NOT_REPRODUCED
     assert competitive.verdict == REPRODUCED and competitive.measurements["median_baseline"].value == 4.0

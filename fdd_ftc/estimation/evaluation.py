@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
-from scipy import stats
 
+from .. import stats
 from ..reports import Table, summarise
 
 STATES = ("theta1", "theta2", "dtheta1", "dtheta2")
@@ -74,10 +74,8 @@ def paired_lower(a: np.ndarray, b: np.ndarray) -> dict:
     n = a.size
     finite = np.isfinite(a) & np.isfinite(b)
     wins = int(np.sum((b < a) | (np.isinf(a) & np.isfinite(b))))
-    d = (a - b)[finite]
-    p = float("nan")
-    if d.size >= 1 and np.any(d != 0):
-        p = float(stats.wilcoxon(d, alternative="greater").pvalue)
+    # signed-rank test of a - b > 0 on the pairs where both are finite; NaN when every difference is zero
+    p = stats.wilcoxon(a[finite], b[finite], alternative="greater").pvalue if np.any(finite) else float("nan")
     if n < MIN_SEEDS_FOR_TEST:
         lower = wins == n
     else:

@@ -23,9 +23,11 @@ from ..claims import AllOf, AnyOf, Claim, Compare, Measurement
 from ..control.gains import NTSCGains
 from ..errors import ConfigError
 from ..estimation.evaluation import STATE_LABELS, STATES
-from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
+from ..control.metrics import TRANSIENT
+from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, E3_TRUE_Q, E3_TRUE_R, constant_noise
 from ..recording import Recording
 from ..reports import Table, summarise
+from ..scenario import Fault, Scenario
 from ..sim_views import arm_strips
 from ..style import STYLES, viewer_color
 
@@ -142,6 +144,33 @@ def ntsc_gains(ctx) -> tuple[NTSCGains, str, str]:
         gains = replace(gains, **changed)
         source += "; reading " + ", ".join(f"{k} = {v}" for k, v in changed.items())
     return gains, gains_note(gains, source), source
+
+
+# -- E5's scenario and filter (shared: the readings study filters E5's fault-free runs) -------------------------
+
+E5_FILTER = "a_aekf"
+E5_FILTER_Q0 = E5_FILTER_R0 = ASSUMED_COVARIANCE  # E3's assumed covariances (SPEC §5)
+E5_QUICK_FAULTS = (
+    Fault(actuator=1, magnitude=0.7, start=3.0, kind="step", where="faults[0]"),
+    Fault(actuator=2, magnitude=0.4, start=2.0, end=3.5, kind="interval", where="faults[1]"),
+)
+E5_PROFILES = {
+    "quick": dict(horizon=4.0, seeds=2, faults=E5_QUICK_FAULTS, transient=1.0,
+                  variants=("ntsc", "ntsc_ftc_ideal", "ntsc_ftc", "smc_ftc")),
+    "paper": dict(horizon=20.0, seeds=10, faults=E3_FAULTS, transient=TRANSIENT,
+                  variants=("ntsc_true", "ntsc", "ntsc_ftc_ideal", "ntsc_ftc_true_rho", "ntsc_ftc", "smc_ftc",
+                            "ntsc_ftc_aekf", "ntsc_ftc_fdd_a_aekf", "ntsc_ftc_fdd_aekf")),
+}
+
+
+def e5_scenario(horizon: float, faults, seeds) -> Scenario:
+    return Scenario(name="e5", horizon=horizon, faults=tuple(faults), noise=constant_noise(E3_Q, E3_R), seeds=tuple(seeds))
+
+
+def e5_filter_settings(sc: Scenario, reading: dict | None = None) -> dict:
+    """E5's filter settings (SPEC §5 assumed covariances), with what a non-literal reading changes on top."""
+    return {"Te": sc.Te, "x0": (*sc.x_hat0, 0.0, 0.0), "Q0": E5_FILTER_Q0, "R0": E5_FILTER_R0, "params": sc.arm,
+            **(reading or {})}
 
 
 # -- E7's tuning (shared: E4 and E5 run it when no gains are given) -----------------------------------------------

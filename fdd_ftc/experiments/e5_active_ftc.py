@@ -64,32 +64,20 @@ from ..estimation import make_filter
 from ..estimation.decision import PAPER_THRESHOLDS, ThresholdDecision
 from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time
 from ..loop import SimResult, simulate
-from ..paper_scenarios import ASSUMED_COVARIANCE, E3_FAULTS, constant_noise
 from ..parallel import map_tasks
 from ..recording import Recording
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..reports import Table, summarise
-from ..scenario import Fault, Scenario
+from ..scenario import Scenario
 from ..sim_views import fault_events
+from .common import E5_FILTER as FILTER, E5_FILTER_Q0 as FILTER_Q0, E5_PROFILES as PROFILES
+from .common import e5_filter_settings as filter_settings, e5_scenario as scenario
 from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
                      ntsc_gains, usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
 from .roc_report import roc_claims, roc_results, roc_table
 
-FILTER = "a_aekf"
 TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (claims; 1 rad reference amplitude)
-FILTER_Q0 = FILTER_R0 = ASSUMED_COVARIANCE  # E3's assumed covariances (SPEC §5)
-QUICK_FAULTS = (
-    Fault(actuator=1, magnitude=0.7, start=3.0, kind="step", where="faults[0]"),
-    Fault(actuator=2, magnitude=0.4, start=2.0, end=3.5, kind="interval", where="faults[1]"),
-)
-PROFILES = {
-    "quick": dict(horizon=4.0, seeds=2, faults=QUICK_FAULTS, transient=1.0,
-                  variants=("ntsc", "ntsc_ftc_ideal", "ntsc_ftc", "smc_ftc")),
-    "paper": dict(horizon=20.0, seeds=10, faults=E3_FAULTS, transient=M.TRANSIENT,
-                  variants=("ntsc_true", "ntsc", "ntsc_ftc_ideal", "ntsc_ftc_true_rho", "ntsc_ftc", "smc_ftc",
-                            "ntsc_ftc_aekf", "ntsc_ftc_fdd_a_aekf", "ntsc_ftc_fdd_aekf")),
-}
 
 
 @dataclass(frozen=True)
@@ -118,15 +106,6 @@ VARIANTS = {
     "ntsc_ftc_fdd_a_aekf": Variant("ntsc_ftc", "true", "a_aekf", "NTSC-FTC, true state, A-AEKF ρ̂ + decision (not in the paper)"),
     "ntsc_ftc_fdd_aekf": Variant("ntsc_ftc", "true", "aekf", "NTSC-FTC, true state, AEKF ρ̂ + decision (not in the paper)"),
 }
-
-
-def scenario(horizon: float, faults, seeds) -> Scenario:
-    return Scenario(name="e5", horizon=horizon, faults=tuple(faults), noise=constant_noise(E3_Q, E3_R), seeds=tuple(seeds))
-
-
-def filter_settings(sc: Scenario, reading: dict | None = None) -> dict:
-    """E5's filter settings (SPEC §5 assumed covariances), with what a non-literal reading changes on top."""
-    return {"Te": sc.Te, "x0": (*sc.x_hat0, 0.0, 0.0), "Q0": FILTER_Q0, "R0": FILTER_R0, "params": sc.arm, **(reading or {})}
 
 
 def build_filter(sc: Scenario, name: str = FILTER, **reading):

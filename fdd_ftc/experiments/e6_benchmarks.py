@@ -6,8 +6,11 @@ Every (function, algorithm, run) is one ``fdd_ftc.optim.minimize`` call with the
 seeds on a run, so SBO and IT2FSBO start from the same initial population (Eq. 30).
 
 Table 3 gives per function and algorithm the mean, std (ddof = 1), best and median of the final best value,
-the Wilcoxon rank-sum p-value against IT2FSBO (``scipy.stats.ranksums``), and the rank of the mean on that
-function; a second table averages those ranks over the functions (mean Friedman rank). The recording holds
+the Mann-Whitney U (Wilcoxon rank-sum) p-value against IT2FSBO, tie-corrected, and its Holm adjustment over
+that function's comparisons with IT2FSBO (D29), and the rank of the mean on that function. A second table
+averages those ranks over the functions (mean Friedman rank) with the Nemenyi post-hoc p against IT2FSBO and
+the significant wins/losses of IT2FSBO; a third holds the Friedman test and Nemenyi's critical difference
+(``fdd_ftc.stats``, D29). The recording holds
 the median best-so-far over runs per iteration at ``table3/<F>/<algorithm>/best`` (timeline ``iteration``,
 one iteration = ``pop_size`` evaluations) and ``.../log10_error`` (log10 of best minus the known minimum).
 """
@@ -20,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
-from scipy.stats import rankdata, ranksums
 
 from ..optim import FUNCTIONS, METHODS, minimize, table2
 from ..optim.baselines import implementation
+from .. import stats
 from ..parallel import map_items
 from ..recording import Recording
 from ..claims import Claim, Compare, Measurement
@@ -31,7 +34,7 @@ from ..reports import Table
 from .registry import ExperimentResult, RunContext, experiment
 
 REFERENCE = "it2fsbo"
-ALPHA_TEST = 0.05  # significance level of the rank-sum tests
+ALPHA_TEST = 0.05  # significance level of the rank-sum tests, the Friedman test and the post-hoc
 
 
 @dataclass(frozen=True)
@@ -115,44 +118,69 @@ def summary_table(finals: pd.DataFrame, functions, methods) -> pd.DataFrame:
     """Table 3 rows: statistics of the final best per function and algorithm, p vs IT2FSBO, rank of the mean."""
     rows = []
     for fn in functions:
-        ref = finals.loc[(finals.function == fn) & (finals.method == REFERENCE), "final"].to_numpy()
-        stats = []
+        on_fn = finals[finals.function == fn]
+        ref = on_fn.loc[on_fn.method == REFERENCE, "final"].to_numpy()
+        block = []
         for m in methods:
-            v = finals.loc[(finals.function == fn) & (finals.method == m), "final"].to_numpy()
-            p = np.nan if m == REFERENCE else float(ranksums(v, ref).pvalue)
-            if np.isnan(p) and m != REFERENCE:
-                p = 1.0  # identical samples (e.g. all runs reach the optimum of F6): no difference
-            stats.append({
+            v = on_fn.loc[on_fn.method == m, "final"].to_numpy()
+            # tie-corrected Mann-Whitney U (identical samples, e.g. every run at F6's optimum, give p = 1)
+            p = np.nan if m == REFERENCE else stats.mann_whitney(v, ref).pvalue
+            block.append({
                 "function": fn, "algorithm": m, "runs": v.size, "mean": v.mean(),
                 "std": v.std(ddof=1) if v.size > 1 else np.nan, "best": v.min(), "median": np.median(v),
-                "p_vs_it2fsbo": p,
+                "p_vs_it2fsbo": p, "p_holm_vs_it2fsbo": np.nan,
             })
-        ranks = rankdata([s["mean"] for s in stats])  # 1 = lowest mean; ties share the average rank
-        for s, r in zip(stats, ranks):
-            s["rank"] = float(r)
-        rows += stats
-    return pd.DataFrame(rows)
+        frame = pd.DataFrame(block)
+        others = frame.algorithm != REFERENCE
+        # D29: the Holm family is one function's comparisons with IT2FSBO (one row of the paper's Table 3)
+        frame.loc[others, "p_holm_vs_it2fsbo"] = stats.holm(frame.loc[others, "p_vs_it2fsbo"].to_numpy())
+        frame["rank"] = frame["mean"].rank(method="average")  # 1 = lowest mean; ties share the average rank
+        rows.append(frame)
+    return pd.concat(rows, ignore_index=True)
 
 
-def rank_table(table3: pd.DataFrame, methods) -> pd.DataFrame:
-    """Mean Friedman rank per algorithm, and significant wins/losses of IT2FSBO against it."""
+def _means(table3: pd.DataFrame, methods) -> pd.DataFrame:
+    """Functions (rows) x algorithms (columns) of the mean final best: the blocks of the Friedman test."""
+    return table3.pivot(index="function", columns="algorithm", values="mean").loc[:, list(methods)]
+
+
+def friedman_table(table3: pd.DataFrame, methods, alpha: float = ALPHA_TEST) -> pd.DataFrame:
+    """One row: the Friedman test of the algorithms' mean final best over the functions, and Nemenyi's critical
+    difference of mean ranks at ``alpha`` (D29)."""
+    res = stats.friedman(_means(table3, methods))
+    return pd.DataFrame([{
+        "functions": res.n_blocks, "algorithms": res.n_treatments, "chi2": res.statistic,
+        "dof": res.n_treatments - 1, "p": res.pvalue, "alpha": alpha,
+        "critical_difference": stats.critical_difference(res.n_treatments, res.n_blocks, alpha),
+    }])
+
+
+def rank_table(table3: pd.DataFrame, methods, alpha: float = ALPHA_TEST) -> pd.DataFrame:
+    """Mean Friedman rank per algorithm, its difference to IT2FSBO's and the Nemenyi p against IT2FSBO (D29), and
+    the functions where IT2FSBO is significantly better or worse (Holm-adjusted rank-sum p < ``alpha``)."""
+    means = _means(table3, methods)
+    fr = stats.friedman(means)
+    nemenyi = stats.nemenyi(means)[REFERENCE]
     rows = []
     for m in methods:
         sub = table3[table3.algorithm == m]
         ref = table3[table3.algorithm == REFERENCE].set_index("function").loc[sub.function]
-        sig = sub.p_vs_it2fsbo.to_numpy() < ALPHA_TEST
+        sig = sub.p_holm_vs_it2fsbo.to_numpy() < alpha
         ref_lower = ref["mean"].to_numpy() < sub["mean"].to_numpy()
         rows.append({
             "algorithm": m,
-            "mean_rank": sub["rank"].mean(),
+            "mean_rank": float(fr.mean_ranks[m]),
+            "rank_minus_it2fsbo": float(fr.mean_ranks[m] - fr.mean_ranks[REFERENCE]),
+            "nemenyi_p_vs_it2fsbo": np.nan if m == REFERENCE else float(nemenyi[m]),
             "it2fsbo_significantly_better": int(np.sum(sig & ref_lower)) if m != REFERENCE else 0,
             "it2fsbo_significantly_worse": int(np.sum(sig & ~ref_lower)) if m != REFERENCE else 0,
         })
     return pd.DataFrame(rows)
 
 
-def claims(table3: pd.DataFrame, ranks: pd.DataFrame, n_functions: int) -> list[Claim]:
+def claims(table3: pd.DataFrame, ranks: pd.DataFrame, n_functions: int, friedman: pd.DataFrame) -> list[Claim]:
     r = ranks.set_index("algorithm")
+    test = friedman.iloc[0]
     lower_mean = int(np.sum(
         table3[table3.algorithm == REFERENCE]["mean"].to_numpy() < table3[table3.algorithm == "sbo"]["mean"].to_numpy()
     ))
@@ -164,8 +192,8 @@ def claims(table3: pd.DataFrame, ranks: pd.DataFrame, n_functions: int) -> list[
          "losses": Measurement(int(r.loc["sbo", "it2fsbo_significantly_worse"]), "functions where SBO is significantly better"),
          "functions": Measurement(n_functions, "functions")},
         Compare("wins", ">", n_functions / 2),
-        f"IT2FSBO has the lower mean on {{lower_mean:d}}/{{functions:d}} functions; rank-sum p < {ALPHA_TEST}: IT2FSBO better on "
-        "{wins:d}, SBO better on {losses:d}, no significant difference on the others",
+        f"IT2FSBO has the lower mean on {{lower_mean:d}}/{{functions:d}} functions; Holm-adjusted rank-sum p < {ALPHA_TEST}: "
+        "IT2FSBO better on {wins:d}, SBO better on {losses:d}, no significant difference on the others",
         notes="IT2FSBO must be significantly better on more than half of the functions.",
     )
     base = r.loc[["ga", "pso", "de"], "mean_rank"]
@@ -173,10 +201,14 @@ def claims(table3: pd.DataFrame, ranks: pd.DataFrame, n_functions: int) -> list[
         "e6-it2fsbo-competitive",
         "Table 3: IT2FSBO is a reliable optimiser, competitive with GA, PSO and DE",
         {**{f"rank_{m}": Measurement(float(v), f"{m} mean Friedman rank") for m, v in r["mean_rank"].items()},
-         "median_baseline": Measurement(float(np.median(base)), "the median of GA's, PSO's and DE's mean ranks")},
+         "median_baseline": Measurement(float(np.median(base)), "the median of GA's, PSO's and DE's mean ranks"),
+         "friedman_chi2": Measurement(float(test["chi2"]), "Friedman chi-square"),
+         "friedman_p": Measurement(float(test["p"]), "Friedman p"),
+         "cd": Measurement(float(test["critical_difference"]), "Nemenyi critical difference of mean ranks")},
         Compare(f"rank_{REFERENCE}", "<=", "median_baseline"),
         f"mean Friedman rank over {n_functions} functions (1 = best): "
-        + ", ".join(f"{m} {{rank_{m}:.2f}}" for m in r.index) + "; median baseline rank {median_baseline:.2f}",
+        + ", ".join(f"{m} {{rank_{m}:.2f}}" for m in r.index) + "; median baseline rank {median_baseline:.2f}; "
+        f"Friedman chi2 = {{friedman_chi2:.3g}}, p = {{friedman_p:.3g}}; Nemenyi critical difference {{cd:.2f}} at {ALPHA_TEST}",
     )
     return [c1, c2]
 
@@ -238,6 +270,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     t3 = summary_table(finals, functions, methods)
     ranks = rank_table(t3, methods)
+    friedman = friedman_table(t3, methods)
     library = ctx.reading.overrides("baselines").get("library")  # None: each method's default library
     versions = "; ".join(f"{m} = {implementation(m, library if m in LIBRARY_METHODS else None)}" for m in methods)
     settings = (
@@ -248,8 +281,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     notes = (
         f"{settings} Implementations (library, version, class, call mode, settings): {versions}. SBO: alpha = 0.94, "
         f"mutation p = 0.05 per coordinate, sigma = 0.02 (Bmax - Bmin); IT2FSBO: alpha per bird from the D18 fuzzy "
-        f"system, gamma = 1. DE's population is set by `init` (uniform). std uses ddof = 1; p_vs_it2fsbo = Wilcoxon rank-sum "
-        f"(scipy.stats.ranksums) against IT2FSBO; rank = rank of the mean among the algorithms on that function "
+        f"system, gamma = 1. DE's population is set by `init` (uniform). std uses ddof = 1; p_vs_it2fsbo = two-sided "
+        f"Mann-Whitney U (Wilcoxon rank-sum) against IT2FSBO, tie-corrected (scipy.stats.mannwhitneyu: exact without "
+        f"ties, else normal approximation); p_holm_vs_it2fsbo = Holm-adjusted over the function's "
+        f"{len(methods) - 1} comparisons with IT2FSBO (D29); rank = rank of the mean among the algorithms on that function "
         f"(1 = lowest). A run stops early only if the library stops by itself (scipy's DE when its whole "
         f"population has one cost, e.g. on F6). "
         + ("" if ctx.seeds is None else f"Runs set by --seeds {ctx.seeds} for every algorithm.")
@@ -259,13 +294,21 @@ def run(ctx: RunContext) -> ExperimentResult:
               table2(prof.dim), notes=f"Dimension {prof.dim} in the {ctx.profile} profile; F7's noise is one "
               "U[0, 1) draw per evaluation from a seeded generator."),
         Table("table3_benchmark_results", "Table 3: final best value of IT2FSBO, SBO, GA, PSO and DE", t3, notes=notes),
-        Table("table3_friedman_ranks", "Table 3 (summary): mean Friedman rank and rank-sum wins/losses of IT2FSBO",
-              ranks, notes=f"{settings} Significance level {ALPHA_TEST}."),
+        Table("table3_friedman_ranks", "Table 3 (summary): mean Friedman rank, Nemenyi post-hoc and rank-sum "
+              "wins/losses of IT2FSBO", ranks,
+              notes=f"{settings} mean_rank: rank of the mean on each function averaged over the functions "
+              f"(1 = best); nemenyi_p_vs_it2fsbo: Nemenyi post-hoc after the Friedman test (scikit-posthocs), "
+              f"two algorithms differ when their mean ranks differ by more than the critical difference "
+              f"(table3_friedman_test); wins/losses: functions with Holm-adjusted rank-sum p < {ALPHA_TEST} (D29)."),
+        Table("table3_friedman_test", "Table 3 (summary): Friedman test over the functions", friedman,
+              notes=f"{settings} Friedman chi-square (scipy.stats.friedmanchisquare) of the algorithms' mean final "
+              f"best, blocks = functions; critical_difference = Nemenyi's critical difference of mean ranks at "
+              f"alpha (Demšar 2006; D29)."),
     ]
     _record(ctx, results, functions, methods, prof)
     from ..figures import benchmark_convergence
 
     curves = {(fn, m): [h for t, _, h, _ in results if t.function == fn and t.method == m] for fn in functions for m in methods}
     figures = {} if ctx.study else {"e6_table3_convergence": benchmark_convergence(curves, {fn: FUNCTIONS[fn].f_min(prof.dim) for fn in functions})}
-    return ExperimentResult(tables=tables, claims=claims(t3, ranks, len(functions)),
+    return ExperimentResult(tables=tables, claims=claims(t3, ranks, len(functions), friedman),
                             recordings=[ctx.rrd_path("e6")], seeds=seeds, figures=figures)

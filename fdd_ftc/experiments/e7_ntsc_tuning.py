@@ -23,8 +23,8 @@ import sys
 import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
-from scipy import stats
 
+from .. import stats
 from ..atomic import write_text_atomic
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..recording import Recording
@@ -35,16 +35,15 @@ from .registry import ExperimentResult, RunContext, experiment
 
 
 def paired_test(ours: np.ndarray, theirs: np.ndarray) -> dict:
-    """One-sided paired comparison ``ours < theirs`` over seeds (see the module docstring)."""
-    wins = int(np.sum(ours < theirs))
-    n = ours.size
-    if n >= 6:
-        p = float(stats.wilcoxon(ours, theirs, alternative="less").pvalue)
-        test = "Wilcoxon signed-rank"
-    else:
-        p = float(stats.binomtest(wins, n, 0.5, alternative="greater").pvalue)
-        test = "exact sign test"
-    return {"wins": wins, "n": n, "p": p, "test": test}
+    """One-sided paired comparison ``ours < theirs`` over seeds (see the module docstring): ``stats.paired_test``
+    (signed-rank from 6 seeds, else the exact sign test). A seed whose tuning never found a finite cost leaves
+    nothing to rank: p is NaN and the claim is not judged."""
+    ours, theirs = np.asarray(ours, dtype=float), np.asarray(theirs, dtype=float)
+    wins, n = int(np.sum(ours < theirs)), ours.size
+    if not (np.all(np.isfinite(ours)) and np.all(np.isfinite(theirs))):
+        return {"wins": wins, "n": n, "p": float("nan"), "test": "no test (a non-finite cost)"}
+    res = stats.paired_test(ours, theirs, alternative="less")
+    return {"wins": res.wins, "n": res.n, "p": res.pvalue, "test": res.test}
 
 
 def e7_claims(cost: dict, default_cost: float, budget: int) -> list[Claim]:

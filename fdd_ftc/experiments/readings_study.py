@@ -121,18 +121,18 @@ def working_reading(ctx: RunContext) -> tuple[Reading, pd.DataFrame]:
     """The rule of the module docstring: the filter reading with the lowest fault-free θ̇ RMSE of the A-AEKF."""
     from ..estimation.evaluation import record_runs, rmse
     from ..estimation.run import run_filter
-    from . import e5_active_ftc as e5
+    from .common import E5_FILTER, E5_PROFILES, e5_filter_settings, e5_scenario
 
-    prof = e5.PROFILES[ctx.profile]
+    prof = E5_PROFILES[ctx.profile]
     seeds = [2000 + ctx.base_seed + i for i in range(WORKING_SEEDS[ctx.profile])]
-    sc = e5.scenario(prof["horizon"], (), seeds)
+    sc = e5_scenario(prof["horizon"], (), seeds)
     sim = record_runs(sc, cache=ctx.records)
     after = sim.t >= prof["transient"]
     candidates = [LITERAL] + [r for r in one_at_a_time("e5") if AXIS_BY_NAME[r.choices[0][0]].target == "filter"]
     rows = []
     for r in candidates:
         with np.errstate(all="ignore"):
-            res = run_filter(e5.FILTER, sim.u_applied, sim.y, t=sim.t, **e5.filter_settings(sc, r.overrides("filter")))
+            res = run_filter(E5_FILTER, sim.u_applied, sim.y, t=sim.t, **e5_filter_settings(sc, r.overrides("filter")))
             err = rmse(res.states[..., 2:4] - sim.x[..., 2:4], after)  # (B, 2) θ̇ RMSE after the start-up
         value = float(np.mean(err)) if np.all(np.isfinite(err)) else np.inf  # a diverged filter is never chosen
         rows.append({"reading": r.label, "fault-free θ̇ RMSE [rad/s]": value, "runs": len(seeds)})
