@@ -24,9 +24,9 @@ import numpy as np
 import pandas as pd
 import rerun.blueprint as rrb
 
+from .. import stats
 from ..optim import FUNCTIONS, METHODS, minimize, table2
 from ..optim.baselines import implementation
-from .. import stats
 from ..parallel import map_items
 from ..recording import Recording
 from ..claims import Claim, Compare, Measurement
@@ -132,7 +132,7 @@ def summary_table(finals: pd.DataFrame, functions, methods) -> pd.DataFrame:
             })
         frame = pd.DataFrame(block)
         others = frame.algorithm != REFERENCE
-        # D29: the Holm family is one function's comparisons with IT2FSBO (one row of the paper's Table 3)
+        # D29: the Holm family is one function's comparisons with IT2FSBO (one function's block of Table 3)
         frame.loc[others, "p_holm_vs_it2fsbo"] = stats.holm(frame.loc[others, "p_vs_it2fsbo"].to_numpy())
         frame["rank"] = frame["mean"].rank(method="average")  # 1 = lowest mean; ties share the average rank
         rows.append(frame)
