@@ -311,6 +311,13 @@ class Recording:
             self._path(entity), indexes=[self._index(times, timeline)], columns=rr.LineStrips2D.columns(strips=list(strips))
         )
 
+    def line_strips_3d(self, entity: str, times, strips, *, timeline: str = "sim_time") -> None:
+        """A 3-D polyline per time: ``strips`` (N, P, 3), e.g. an n-joint arm's base, joint origins and tip."""
+        strips = np.asarray(strips, dtype=np.float32)
+        self.stream.send_columns(
+            self._path(entity), indexes=[self._index(times, timeline)], columns=rr.LineStrips3D.columns(strips=list(strips))
+        )
+
     def text_events(self, entity: str, times, texts, *, level: str = "INFO", timeline: str = "sim_time") -> None:
         """Events (fault onset, detection) as a text log."""
         texts = list(texts)

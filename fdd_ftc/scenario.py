@@ -115,10 +115,13 @@ class Fault:
     end: float | None = None
     kind: str = "step"
     where: str = field(default="faults[?]", compare=False, repr=False)  # for error messages only
+    n_actuators: int = field(default=2, compare=False, repr=False)  # actuators of the arm (2: the paper's arm)
 
     def __post_init__(self) -> None:
         w = self.where
-        _put(self, "actuator", integer(self.actuator, f"{w}.actuator", "must be the integer 1 or 2", choices=(1, 2)))
+        n = self.n_actuators
+        rule = "must be the integer 1 or 2" if n == 2 else f"must be an integer in 1..{n}"
+        _put(self, "actuator", integer(self.actuator, f"{w}.actuator", rule, choices=tuple(range(1, n + 1))))
         _put(self, "kind", choice(self.kind, f"{w}.kind", FAULT_KINDS))
         _put(self, "magnitude", real(self.magnitude, f"{w}.magnitude", "ρ must be in [0, 1)", low=0.0, high=1.0, high_open=True))
         _put(self, "start", real(self.start, f"{w}.start", "must be a finite time >= 0 s", low=0.0))
@@ -144,6 +147,38 @@ class Fault:
     @property
     def onset(self) -> float:
         return self.start
+
+
+def compound_rho(faults, t, n: int) -> np.ndarray:
+    """True fault ``ρ(t)`` of ``n`` actuators: (n,) or (N, n). Faults on one actuator compound:
+    1 − ρ = Π (1 − ρ_j)."""
+    t = np.asarray(t, dtype=float)
+    keep = np.ones(t.shape + (n,))
+    for f in faults:
+        keep[..., f.actuator - 1] *= 1.0 - f.rho(t)
+    return 1.0 - keep
+
+
+def check_compound_fault(faults, n: int) -> None:
+    """The compound ρ of each of ``n`` actuators stays < 1 at all times (the arm keeps some authority, Eq. 16).
+
+    Between breakpoints every factor ``1 − ρ_j(t)`` is constant or falls linearly, so the compound ρ is
+    largest at a start/end time or just before an end (an interval fault's ``[start, end)``): checking
+    those times with :func:`compound_rho` itself (same arithmetic as the plant sees) covers every time.
+    """
+    if not faults:
+        return
+    ends = np.array([f.end for f in faults if f.end is not None], dtype=float)
+    t = np.concatenate([[f.start for f in faults], ends, np.nextafter(ends, -np.inf)])
+    rho = compound_rho(faults, t, n)
+    for j in range(n):
+        if rho[:, j].max() >= 1.0:
+            on = [f.magnitude for f in faults if f.actuator == j + 1]
+            k = int(np.argmax(rho[:, j]))
+            raise ConfigError(
+                f"faults on actuator {j + 1}", on,
+                f"{len(on)} faults compound to ρ = 1 − Π(1 − ρ_j) = {rho[k, j]:.17g} at t = {t[k]:g} s; it must stay < 1",
+            )
 
 
 @dataclass(frozen=True)
@@ -236,6 +271,8 @@ class Scenario:
         for i, f in enumerate(self.faults):
             if not isinstance(f, Fault):
                 raise ConfigError(f"faults[{i}]", f, "must be a Fault")
+            if f.actuator > 2:  # a fault built for a larger arm (n_actuators > 2)
+                raise ConfigError(f"faults[{i}].actuator", f.actuator, "must be the integer 1 or 2")
         _put(self, "faults", tuple(self.faults))
         self._check_compound_fault()
         if not isinstance(self.sensor, SensorConfig):
@@ -265,19 +302,7 @@ class Scenario:
         largest at a start/end time or just before an end (an interval fault's ``[start, end)``): checking
         those times with `rho` itself (same arithmetic as the plant sees) covers every time.
         """
-        if not self.faults:
-            return
-        ends = np.array([f.end for f in self.faults if f.end is not None], dtype=float)
-        t = np.concatenate([[f.start for f in self.faults], ends, np.nextafter(ends, -np.inf)])
-        rho = self.rho(t)
-        for j in range(2):
-            if rho[:, j].max() >= 1.0:
-                on = [f.magnitude for f in self.faults if f.actuator == j + 1]
-                k = int(np.argmax(rho[:, j]))
-                raise ConfigError(
-                    f"faults on actuator {j + 1}", on,
-                    f"{len(on)} faults compound to ρ = 1 − Π(1 − ρ_j) = {rho[k, j]:.17g} at t = {t[k]:g} s; it must stay < 1",
-                )
+        check_compound_fault(self.faults, 2)
 
     # -- derived quantities -------------------------------------------------------------------------
     @property
@@ -297,11 +322,7 @@ class Scenario:
 
     def rho(self, t) -> np.ndarray:
         """True fault ``ρ(t)``: (2,) or (N, 2). Faults on one actuator compound: 1 − ρ = Π (1 − ρ_j)."""
-        t = np.asarray(t, dtype=float)
-        keep = np.ones(t.shape + (2,))
-        for f in self.faults:
-            keep[..., f.actuator - 1] *= 1.0 - f.rho(t)
-        return 1.0 - keep
+        return compound_rho(self.faults, t, 2)
 
     def plant(self) -> Plant:
         return Plant(self.arm, u_max=self.u_max, disturbance_amplitude=self.disturbance, integrator=self.integrator)
@@ -411,7 +432,7 @@ def _key(key) -> str:
 def _build(cls, data, name: str, *, extra: dict | None = None):
     if not isinstance(data, dict):
         raise ConfigError(name, data, "must be a table")
-    allowed = {f.name for f in fields(cls)} - {"where"}
+    allowed = {f.name for f in fields(cls)} - {"where", "n_actuators"}
     for key in data:
         if key not in allowed:
             raise ConfigError(f"{name}.{_key(key)}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")

@@ -16,6 +16,8 @@ import numpy as np
 from ..blocks import ControlOutput, Reference
 from ..errors import ConfigError
 from ..params import ArmParams
+from ..arm.model import ArmModel
+from ..arm.model import torque_for_acceleration as torque_for_acceleration_of
 from .ntsc import torque_for_acceleration
 
 
@@ -24,8 +26,11 @@ class ComputedTorque:
     params: ArmParams = ArmParams()
     kp: float = 25.0
     kd: float = 10.0
+    arm: ArmModel | None = None  # any n-joint arm; None: the analytic arm of params
 
     def __post_init__(self) -> None:
+        if self.arm is not None and not isinstance(self.arm, ArmModel):
+            raise ConfigError("computed_torque.arm", self.arm, "must be None (the paper's arm of params) or an ArmModel")
         if not self.kp > 0:
             raise ConfigError("computed_torque.kp", self.kp, "must be > 0")
         if not self.kd > 0:
@@ -36,7 +41,9 @@ class ComputedTorque:
 
     def __call__(self, t: float, x: np.ndarray, ref: Reference, rho_hat=None, flags=None) -> ControlOutput:
         theta_d, dtheta_d, ddtheta_d = ref
-        theta, dtheta = x[..., :2], x[..., 2:]
+        n = x.shape[-1] // 2  # x = [θ, θ̇] (D1)
+        theta, dtheta = x[..., :n], x[..., n:]
         e, de = theta - theta_d, dtheta - dtheta_d
         acc = ddtheta_d - self.kp * e - self.kd * de
-        return ControlOutput(u=torque_for_acceleration(x, acc, self.params), extras={"e": e})
+        u = torque_for_acceleration(x, acc, self.params) if self.arm is None else torque_for_acceleration_of(self.arm, x, acc)
+        return ControlOutput(u=u, extras={"e": e})

@@ -82,7 +82,7 @@ class FaultTolerant:
 class TrueFault:
     """Ideal fault diagnosis: feed the true ``ρ(t)`` and flags ``ρ_i(t) > 0`` to ``controller``.
 
-    ``rho_of_t`` maps a scalar time to ρ (2,), e.g. ``scenario.rho``. The ρ̂ and flags given by the loop
+    ``rho_of_t`` maps a scalar time to ρ (n,), e.g. ``scenario.rho``. The ρ̂ and flags given by the loop
     are ignored.
     """
 
@@ -97,7 +97,8 @@ class TrueFault:
         self.controller.reset(batch)
 
     def __call__(self, t: float, x: np.ndarray, ref: Reference, rho_hat=None, flags=None) -> ControlOutput:
-        rho = np.broadcast_to(np.asarray(self.rho_of_t(t), dtype=float).reshape(-1)[-2:], x[..., :2].shape)
+        n = x.shape[-1] // 2  # actuators = joints; x = [θ, θ̇] (D1)
+        rho = np.broadcast_to(np.asarray(self.rho_of_t(t), dtype=float).reshape(-1)[-n:], x[..., :n].shape)
         return self.controller(t, x, ref, rho, rho > 0)
 
 

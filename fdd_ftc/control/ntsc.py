@@ -36,7 +36,9 @@ from .. import kernels
 from ..blocks import ControlOutput, Reference
 from ..arm.analytic import analytic_arm, inverse
 from ..arm.analytic import constants as arm_constants
+from ..arm.model import ArmModel
 from ..arm.model import torque_for_acceleration as torque_for_acceleration_of
+from ..errors import ConfigError
 from ..params import ArmParams
 from .gains import NTSCGains
 
@@ -95,14 +97,25 @@ class CompiledLaw:
     ``_GAIN_NAMES`` (the kernel's gain arguments) and ``_EXTRA`` (the name of its surface variable)."""
 
     def __post_init__(self) -> None:
+        if self.arm is not None and not isinstance(self.arm, ArmModel):
+            raise ConfigError(f"{self.name}.arm", self.arm, "must be None (the paper's arm of params) or an ArmModel")
         object.__setattr__(self, "_k", arm_constant_array(self.params))
         object.__setattr__(self, "_cache", {})
 
     def reset(self, batch: int) -> None:
         self.gains.check_batch(batch)
 
+    def _torque(self, x: np.ndarray, acc: np.ndarray) -> np.ndarray:
+        """``D acc + C θ̇ + g`` of the law's arm: ``arm`` if given (any n), else the analytic arm of ``params``."""
+        if self.arm is None:
+            return torque_for_acceleration(x, acc, self.params)
+        return torque_for_acceleration_of(self.arm, x, acc)
+
     def __call__(self, t: float, x: np.ndarray, ref: Reference, rho_hat=None, flags=None) -> ControlOutput:
-        """The compiled law for a (B, 4) batch (`fdd_ftc.kernels`), else the numpy reference ``_numpy``."""
+        """The compiled law for a (B, 4) batch (`fdd_ftc.kernels`), else the numpy reference ``_numpy`` (always
+        for a law over an ``arm``: the kernels are the analytic 2-DoF fast path)."""
+        if self.arm is not None:
+            return self._numpy(t, x, ref)
         fast = compiled_law(self._KERNEL, self._cache, self.gains, self._GAIN_NAMES, x, ref, self._k)
         if fast is None:
             return self._numpy(t, x, ref)
@@ -147,6 +160,7 @@ class NTSC(CompiledLaw):
     params: ArmParams = field(default_factory=ArmParams)
     gains: NTSCGains = field(default_factory=NTSCGains)
     name: str = "ntsc"
+    arm: ArmModel | None = None  # any n-joint arm (numpy path); None: the analytic arm of params
 
     _KERNEL = staticmethod(_ntsc_batch)
     _GAIN_NAMES = ("beta", "ratio", "k", "expo", "eps", "mu", "dm", "phi")
@@ -155,12 +169,13 @@ class NTSC(CompiledLaw):
     def _numpy(self, t: float, x: np.ndarray, ref: Reference) -> ControlOutput:
         """Reference implementation (the definition; the compiled law is tested against it)."""
         theta_d, dtheta_d, ddtheta_d = ref
-        e = x[..., :2] - theta_d
-        de = x[..., 2:] - dtheta_d
+        n = x.shape[-1] // 2  # x = [θ, θ̇] (D1)
+        e = x[..., :n] - theta_d
+        de = x[..., n:] - dtheta_d
         g = self.gains
         psi, edd = ntsc_terms(e, de, g)
         acc = ddtheta_d + edd
         if np.any(g.dm):
             acc = acc - g.dm * np.tanh(psi / g.phi)  # D15: opposes ψ
-        u = torque_for_acceleration(x, acc, self.params)  # Eq. 25: u = b⁻¹ (θ̈d + ë* − dm tanh(ψ/φ) − f)
+        u = self._torque(x, acc)  # Eq. 25: u = b⁻¹ (θ̈d + ë* − dm tanh(ψ/φ) − f)
         return ControlOutput(u=u, extras={"psi": np.broadcast_to(psi, u.shape).copy()})

@@ -20,7 +20,8 @@ from numba import njit
 from ..blocks import ControlOutput, Reference
 from ..params import ArmParams
 from .gains import SMCGains
-from .ntsc import CompiledLaw, torque_for_acceleration, torque_kernel
+from ..arm.model import ArmModel
+from .ntsc import CompiledLaw, torque_kernel
 
 
 @njit(cache=True, error_model="numpy")
@@ -52,6 +53,7 @@ class SMC(CompiledLaw):
     params: ArmParams = field(default_factory=ArmParams)
     gains: SMCGains = field(default_factory=SMCGains)
     name: str = "smc"
+    arm: ArmModel | None = None  # any n-joint arm (numpy path); None: the analytic arm of params
 
     _KERNEL = staticmethod(_smc_batch)
     _GAIN_NAMES = ("lam", "k")
@@ -60,10 +62,11 @@ class SMC(CompiledLaw):
     def _numpy(self, t: float, x: np.ndarray, ref: Reference) -> ControlOutput:
         """Reference implementation (the definition; the compiled law is tested against it)."""
         theta_d, dtheta_d, ddtheta_d = ref
-        e = x[..., :2] - theta_d
-        de = x[..., 2:] - dtheta_d
+        n = x.shape[-1] // 2  # x = [θ, θ̇] (D1)
+        e = x[..., :n] - theta_d
+        de = x[..., n:] - dtheta_d
         g = self.gains
         s = de + g.lam * e  # sliding variable
         acc = ddtheta_d - g.lam * de - g.k * np.sign(s)
-        u = torque_for_acceleration(x, acc, self.params)  # u = b⁻¹ (θ̈d − λė − k sgn(s) − f)
+        u = self._torque(x, acc)  # u = b⁻¹ (θ̈d − λė − k sgn(s) − f)
         return ControlOutput(u=u, extras={"s": np.broadcast_to(s, u.shape).copy()})

@@ -17,13 +17,15 @@ from ..errors import ConfigError
 PAPER_THRESHOLDS = (0.05, 0.06)  # Th1, Th2 (Sec. III-B)
 
 
-def validate_thresholds(thresholds, field: str = "decision.thresholds") -> tuple[float, float]:
+def validate_thresholds(thresholds, field: str = "decision.thresholds", n: int = 2) -> tuple[float, ...]:
+    """``n`` finite thresholds > 0, one per actuator (n = 2 on the paper's arm)."""
+    rule = f"must be {'two' if n == 2 else n} finite numbers > 0, one per actuator"
     try:
         th = tuple(float(v) for v in thresholds)
     except (TypeError, ValueError):
-        raise ConfigError(field, thresholds, "must be two finite numbers > 0, one per actuator") from None
-    if len(th) != 2 or not all(np.isfinite(v) and v > 0 for v in th):
-        raise ConfigError(field, thresholds, "must be two finite numbers > 0, one per actuator")
+        raise ConfigError(field, thresholds, rule) from None
+    if len(th) != n or not all(np.isfinite(v) and v > 0 for v in th):
+        raise ConfigError(field, thresholds, rule)
     return th
 
 
@@ -34,7 +36,9 @@ def residual(rho_hat: np.ndarray, rho_nominal: float | np.ndarray = 0.0) -> np.n
 
 def threshold_flags(residuals: np.ndarray, thresholds) -> np.ndarray:
     """``g_ρi = |r_ρi| > Th_i`` over any leading axes, last axis = actuator (Eq. 20); non-finite -> flagged."""
-    return _flags(np.asarray(residuals, dtype=float), np.asarray(validate_thresholds(thresholds)))
+    r = np.asarray(residuals, dtype=float)
+    n = r.shape[-1] if r.ndim else 2
+    return _flags(r, np.asarray(validate_thresholds(thresholds, n=n)))
 
 
 def _flags(r: np.ndarray, th: np.ndarray) -> np.ndarray:
@@ -43,12 +47,14 @@ def _flags(r: np.ndarray, th: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ThresholdDecision:
-    """The decision block of the loop (``fdd_ftc.blocks.FaultDecision``): ``ρ̂ (B, 2) -> flags (B, 2)``."""
+    """The decision block of the loop (``fdd_ftc.blocks.FaultDecision``): ``ρ̂ (B, n) -> flags (B, n)``, one
+    threshold per actuator (``n_actuators``, 2 on the paper's arm)."""
 
-    thresholds: tuple[float, float] = PAPER_THRESHOLDS
+    thresholds: tuple[float, ...] = PAPER_THRESHOLDS
+    n_actuators: int = 2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "thresholds", validate_thresholds(self.thresholds))
+        object.__setattr__(self, "thresholds", validate_thresholds(self.thresholds, n=self.n_actuators))
         object.__setattr__(self, "_th", np.asarray(self.thresholds))  # validated once, not every sample
 
     def __call__(self, rho_hat: np.ndarray) -> np.ndarray:

@@ -88,6 +88,8 @@ from ..errors import ConfigError
 from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_steps
 from ..params import ArmParams
 from .linalg import as_covariance, is_positive_definite, solve_each, sym
+from ..arm.euler_model import EulerModel
+from ..arm.model import ArmModel
 from .models import ArmEulerModel
 
 # SPEC §6 names -> (augmented, adaptive)
@@ -177,8 +179,11 @@ class FilterConfig:
     adapt: str = "qr"  # adaptive filters: "qr" = Algorithm 2; "r" or "q" adapt only R̂ or only Q̂ (studies)
     block_extras: tuple[str, ...] = BLOCK_EXTRAS
     params: ArmParams = field(default_factory=ArmParams)
+    arm: object = None  # an n-joint fdd_ftc.arm.ArmModel (numpy path, EulerModel); None: the analytic arm of params
 
     def __post_init__(self) -> None:
+        if self.arm is not None and not isinstance(self.arm, ArmModel):
+            raise ConfigError("filter.arm", self.arm, "must be None (the paper's arm of params) or a fdd_ftc.arm.ArmModel")
         _choice("filter.name", self.name, tuple(FILTER_KINDS))
         if not (_real(self.Te) and self.Te > 0):
             raise ConfigError("filter.Te", self.Te, "sample period must be a finite number > 0 s")
@@ -197,7 +202,12 @@ class FilterConfig:
                 raise ConfigError("filter.x0", self.x0, f"must be {n} finite numbers")
         as_covariance(self.P0, n, "filter.P0")
         as_covariance(self.Q0, n, "filter.Q0")
-        as_covariance(self.R0, 2, "filter.R0")
+        as_covariance(self.R0, self.n_meas, "filter.R0")
+
+    @property
+    def n_meas(self) -> int:
+        """Encoders = joints (2 on the paper's arm)."""
+        return 2 if self.arm is None else self.arm.n
 
     @property
     def augmented(self) -> bool:
@@ -209,10 +219,13 @@ class FilterConfig:
 
     @property
     def n(self) -> int:
-        return 6 if self.augmented else 4
+        return (3 if self.augmented else 2) * self.n_meas  # [θ, θ̇] (+ ρ), D1
 
     def build(self) -> "AdaptiveEKF":
-        model = ArmEulerModel(Te=self.Te, params=self.params, augmented=self.augmented)
+        if self.arm is None:
+            model = ArmEulerModel(Te=self.Te, params=self.params, augmented=self.augmented)
+        else:  # any ArmModel: the Euler map and its Jacobians from the arm (D3, Eqs. 16-19), numpy path
+            model = EulerModel(self.arm, Te=self.Te, augmented=self.augmented)
         x0 = np.zeros(self.n) if self.x0 is None else np.asarray(self.x0, dtype=float)
         return AdaptiveEKF(
             model, x0=x0, P0=self.P0, Q0=self.Q0, R0=self.R0, adaptive=self.adaptive, b=self.b, guard=self.guard,

@@ -26,7 +26,7 @@ DEFAULT_SETTLE = 1.0  # s after each change of the true ρ excluded from "steady
 
 @dataclass(frozen=True)
 class FaultEvent:
-    actuator: int  # 1 or 2
+    actuator: int  # 1..n (1 or 2 on the paper's arm)
     onset: float
     end: float | None
     magnitude: float
@@ -51,11 +51,12 @@ def _window(t: np.ndarray, start: float, end: float | None) -> np.ndarray:
 
 
 def steady_mask(t: np.ndarray, rho_true: np.ndarray, *, startup: float = DEFAULT_STARTUP, settle: float = DEFAULT_SETTLE):
-    """(N, 2) bool: after ``startup`` and at least ``settle`` after the last change of ρ_i."""
+    """(N, n) bool: after ``startup`` and at least ``settle`` after the last change of ρ_i (n actuators)."""
     t = np.asarray(t, dtype=float)
     rho_true = np.asarray(rho_true, dtype=float)
-    mask = np.repeat((t >= startup)[:, None], 2, axis=1)
-    for i in range(2):
+    n = rho_true.shape[-1]
+    mask = np.repeat((t >= startup)[:, None], n, axis=1)
+    for i in range(n):
         changes = t[1:][np.diff(rho_true[:, i]) != 0]
         for tc in changes:
             mask[(t >= tc) & (t < tc + settle), i] = False
@@ -71,7 +72,7 @@ def event_metrics(t, flags, rho_hat, rho_true, events, *, startup: float = DEFAU
     t = np.asarray(t, dtype=float)
     flags = np.asarray(flags, dtype=bool)
     rho_hat = np.asarray(rho_hat, dtype=float)
-    healthy = healthy_mask(rho_true)  # (N, 2)
+    healthy = healthy_mask(rho_true)  # (N, n)
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if t.size > 1 else 1.0))
     B, E = flags.shape[0], len(events)
     out = {k: np.full((B, E), np.nan) for k in ("delay", "false_alarm_before", "size_error")}
@@ -89,7 +90,7 @@ def event_metrics(t, flags, rho_hat, rho_true, events, *, startup: float = DEFAU
         out["delay"][:, e] = np.where(hit, t[k_det] - ev.onset, np.nan)
         # isolation: at detection, no healthy actuator is flagged
         others_ok = np.ones(B, dtype=bool)
-        for j in range(2):
+        for j in range(flags.shape[-1]):
             if j != i:
                 others_ok &= ~(flags[np.arange(B), k_det, j] & healthy[k_det, j])
         out["isolated"][:, e] = hit & others_ok

@@ -1,0 +1,252 @@
+"""Scenarios of an n-joint arm (issue 13): the arm from example-robot-data or a URDF, per-joint reference,
+per-actuator faults, constant diagonal noise, torque limits from the URDF, seeds; and its plant block.
+
+The 2-DoF `fdd_ftc.scenario.Scenario` keeps the paper's set-up (and the compiled fast path); this is its
+generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.simulate_arm`. TOML layout
+(keys as in `Scenario` where they mean the same)::
+
+    name = "ur5_example"
+    horizon = 4.0           # s, a whole number of samples Te
+    Te = 0.001              # s (D3)
+    x0 = [...]              # 2n numbers [θ, θ̇] (D1 order generalised); default [θd(0), 0]
+    x_hat0 = [...]          # 2n numbers; default zeros (D8)
+    seeds = 4               # a count or distinct integers >= 0
+    u_max = "urdf"          # the URDF's effort limits per joint (default), a number for every joint, or false
+    Q = 1e-7                # variance of the process noise on each joint velocity (D4), scalar or n numbers
+    R = 1e-3                # variance of each encoder's noise (D4), scalar or n numbers
+    [arm]
+    robot = "ur5"           # an example-robot-data name (fdd_ftc.arm.pinocchio_arm.ROBOTS), or
+    # urdf = "path/arm.urdf"
+    [reference]             # θd_i = offset_i + amplitude_i sin(omega_i t + phase_i), n entries each
+    amplitude = [...]
+    omega = [...]
+    phase = [...]
+    offset = [...]
+    [[faults]]              # as in Scenario, actuator in 1..n
+    actuator = 2
+    kind = "step"
+    magnitude = 0.7
+    start = 2.0
+
+Decisions (SPEC is silent beyond 2 joints): the noise is constant and diagonal (the paper's E3/E4 noise has
+that form; piecewise schedules, dropouts and sensor events stay with the 2-DoF scenario); there is no
+disturbance d(t) (D6's two-joint form does not extend uniquely); the torque limits are the URDF's effort
+limits (D5 generalised: ``|u_i| <= tau_max_i``).
+"""
+
+from __future__ import annotations
+
+import functools
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import validate
+from .arm.integrate import rk4_step
+from .arm.model import ArmModel
+from .errors import ConfigError
+from .reference import Reference
+from .scenario import STEP_TOLERANCE, Fault, check_compound_fault, compound_rho
+from .validate import real, real_vector
+
+ARM_KEYS = ("robot", "urdf")
+
+
+@functools.lru_cache(maxsize=8)
+def load_arm(robot: str | None, urdf: str | None) -> ArmModel:
+    """The arm of an example-robot-data name or a URDF file (loaded once per process)."""
+    from .arm.pinocchio_arm import PinocchioArm, load
+
+    if (robot is None) == (urdf is None):
+        raise ConfigError("arm", {"robot": robot, "urdf": urdf}, "give exactly one of robot (a name) or urdf (a path)")
+    return load(robot) if robot is not None else PinocchioArm.from_urdf(urdf)
+
+
+def _per_joint(value, n: int, name: str, rule: str) -> tuple[float, ...]:
+    """A scalar (the same for every joint) or ``n`` numbers, each finite and >= 0."""
+    a = validate.numeric_array(value, name, rule)
+    a = np.broadcast_to(a, (n,)) if a.ndim == 0 else a
+    if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ConfigError(name, value, rule)
+    return tuple(float(v) for v in a)
+
+
+@dataclass(frozen=True)
+class ArmScenario:
+    """Everything a closed-loop run of an n-joint arm needs besides the blocks (module docstring)."""
+
+    robot: str | None = "ur5"
+    urdf: str | None = None
+    name: str = "arm"
+    horizon: float = 4.0
+    Te: float = 1e-3
+    reference: Reference | None = None  # default: every joint at rest at 0 (amplitude 0)
+    x0: tuple[float, ...] | None = None  # default [θd(0), 0]
+    x_hat0: tuple[float, ...] | None = None  # default zeros (D8)
+    faults: tuple[Fault, ...] = ()
+    Q: object = 0.0  # velocity process-noise variance per joint (D4)
+    R: object = 0.0  # encoder noise variance per joint (D4)
+    u_max: object = "urdf"  # "urdf", a number, or None (no saturation)
+    seeds: tuple[int, ...] = (0,)
+    arm_model: ArmModel | None = field(default=None, compare=False, repr=False)  # an ArmModel given directly
+
+    def __post_init__(self) -> None:
+        put = lambda k, v: object.__setattr__(self, k, v)
+        if self.arm_model is not None:
+            if not isinstance(self.arm_model, ArmModel):
+                raise ConfigError("arm_model", self.arm_model, "must be a fdd_ftc.arm.ArmModel")
+            put("robot", None)
+            put("urdf", None)
+        else:
+            put("arm_model", load_arm(self.robot, None if self.urdf is None else str(self.urdf)))
+        n = self.n
+        put("name", validate.text(self.name, "name"))
+        put("Te", real(self.Te, "Te", "sample period must be a number > 0 s", low=0.0, low_open=True))
+        put("horizon", real(self.horizon, "horizon", f"must be a number >= Te = {self.Te} s", low=self.Te))
+        ratio = self.horizon / self.Te
+        if abs(ratio - round(ratio)) > STEP_TOLERANCE:
+            raise ConfigError("horizon", self.horizon, f"must be a whole number of samples Te = {self.Te:g} s")
+        if self.reference is None:
+            put("reference", Reference((0.0,) * n, (1.0,) * n, (0.0,) * n, (0.0,) * n))
+        if not isinstance(self.reference, Reference) or self.reference.n != n:
+            raise ConfigError("reference", self.reference, f"must be a Reference of {n} joints")
+        if self.x0 is None:
+            put("x0", tuple(self.reference.sample(0.0)[0]) + (0.0,) * n)
+        put("x0", real_vector(self.x0, 2 * n, "x0", f"must be 2n = {2 * n} finite numbers [θ, θ̇]"))
+        put("x_hat0", real_vector((0.0,) * (2 * n) if self.x_hat0 is None else self.x_hat0, 2 * n, "x_hat0",
+                                  f"must be 2n = {2 * n} finite numbers [θ, θ̇]"))
+        if isinstance(self.faults, (Fault, str, bytes, dict)) or not isinstance(self.faults, (list, tuple)):
+            raise ConfigError("faults", self.faults, "must be a tuple of Fault")
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, Fault) or not 1 <= f.actuator <= n:
+                raise ConfigError(f"faults[{i}]", f, f"must be a Fault on an actuator in 1..{n}")
+        put("faults", tuple(self.faults))
+        check_compound_fault(self.faults, n)
+        put("Q", _per_joint(self.Q, n, "Q", f"must be a variance >= 0 or {n} of them, one per joint velocity"))
+        put("R", _per_joint(self.R, n, "R", f"must be a variance >= 0 or {n} of them, one per encoder"))
+        if isinstance(self.u_max, str):
+            if self.u_max != "urdf":
+                raise ConfigError("u_max", self.u_max, "must be 'urdf', a number > 0 or false")
+        elif self.u_max is not None:
+            put("u_max", real(self.u_max, "u_max", "must be 'urdf', a number > 0 N m or false", low=0.0, low_open=True))
+        put("seeds", validate.seeds(self.seeds, "seeds"))
+
+    # -- derived ------------------------------------------------------------------------------------
+    @property
+    def arm(self) -> ArmModel:
+        return self.arm_model
+
+    @property
+    def n(self) -> int:
+        return self.arm_model.n
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.horizon / self.Te))
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Per-joint saturation (n,) (D5 generalised; inf where unbounded)."""
+        if self.u_max == "urdf":
+            return np.array(self.arm.limits.tau_max)
+        return np.full(self.n, np.inf if self.u_max is None else float(self.u_max))
+
+    def times(self) -> np.ndarray:
+        return np.arange(self.n_steps + 1) * self.Te
+
+    def rho(self, t) -> np.ndarray:
+        """True fault ρ(t): (n,) or (N, n); faults on one actuator compound."""
+        return compound_rho(self.faults, t, self.n)
+
+    def plant(self) -> "ArmPlant":
+        return ArmPlant(self.arm, self.tau_max)
+
+    def with_(self, **changes) -> "ArmScenario":
+        allowed = {f.name for f in fields(self)}
+        for key in changes:
+            if key not in allowed:
+                raise ConfigError(key, changes[key], f"unknown arm-scenario field; allowed: {', '.join(sorted(allowed))}")
+        return replace(self, **changes)
+
+    # -- TOML -----------------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict) -> "ArmScenario":
+        if not isinstance(data, dict):
+            raise ConfigError("scenario", data, "must be a table")
+        allowed = {"name", "horizon", "Te", "x0", "x_hat0", "seeds", "u_max", "Q", "R", "arm", "reference", "faults"}
+        for key in data:
+            if key not in allowed:
+                raise ConfigError(str(key), data[key], f"unknown arm-scenario field; allowed: {', '.join(sorted(allowed))}")
+        kw = {k: data[k] for k in ("name", "horizon", "Te", "x0", "x_hat0", "seeds", "Q", "R") if k in data}
+        if "u_max" in data:
+            kw["u_max"] = None if data["u_max"] is False else data["u_max"]
+        arm = data.get("arm", {"robot": "ur5"})
+        if not isinstance(arm, dict) or set(arm) - set(ARM_KEYS) or len(arm) != 1:
+            raise ConfigError("arm", arm, "must be a table with exactly one of robot = \"<name>\" or urdf = \"<path>\"")
+        kw["robot"], kw["urdf"] = arm.get("robot"), arm.get("urdf")
+        probe = load_arm(kw["robot"], kw["urdf"])
+        n = probe.n
+        if "reference" in data:
+            ref = data["reference"]
+            if not isinstance(ref, dict):
+                raise ConfigError("reference", ref, "must be a table")
+            unknown = set(ref) - {"amplitude", "omega", "phase", "offset"}
+            if unknown:
+                raise ConfigError(f"reference.{sorted(unknown)[0]}", ref[sorted(unknown)[0]], "unknown field; allowed: amplitude, offset, omega, phase")
+            full = {"amplitude": [0.0] * n, "omega": [1.0] * n, "phase": [0.0] * n, "offset": [0.0] * n, **ref}
+            kw["reference"] = Reference(**{k: full[k] for k in ("amplitude", "omega", "phase", "offset")})
+        if "faults" in data:
+            if not isinstance(data["faults"], list):
+                raise ConfigError("faults", data["faults"], "must be an array of tables ([[faults]])")
+            kw["faults"] = tuple(_fault(f, i, n) for i, f in enumerate(data["faults"]))
+        return cls(**kw)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "ArmScenario":
+        text = validate.read_text_file(path, "scenario file")
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError("scenario file", str(path), f"is not valid TOML ({exc})") from None
+        try:
+            return cls.from_dict(data)
+        except ConfigError as exc:
+            raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
+
+
+def _fault(data, i: int, n: int) -> Fault:
+    where = f"faults[{i}]"
+    if not isinstance(data, dict):
+        raise ConfigError(where, data, "must be a table")
+    allowed = {"actuator", "magnitude", "start", "end", "kind"}
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{where}.{key}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")
+    for key in ("actuator", "magnitude"):
+        if key not in data:
+            raise ConfigError(where, data, f"missing required field(s): {key}")
+    return Fault(**data, where=where, n_actuators=n)
+
+
+@dataclass(frozen=True, eq=False)
+class ArmPlant:
+    """The true plant block of an n-joint arm: ``sat(u)`` per joint (D5 generalised), RK4 over one sample
+    with ``u`` and the true ``ρ`` held (D3) through the arm's forward dynamics (Eq. 16 / Eq. 38)."""
+
+    arm: ArmModel
+    tau_max: np.ndarray
+
+    def saturate(self, u: np.ndarray) -> np.ndarray:
+        return np.clip(u, -self.tau_max, self.tau_max)
+
+    def advance(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho=0.0) -> np.ndarray:
+        """One sample under an already saturated ``u`` (B, n) and the fault ``ρ`` (n,) or (B, n)."""
+        return rk4_step(self.arm, x, u, t, dt, rho)
+
+    def step(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho=0.0) -> np.ndarray:
+        return self.advance(x, self.saturate(u), t, dt, rho)
+
+
+__all__ = ["ArmPlant", "ArmScenario", "load_arm"]

@@ -1,0 +1,421 @@
+"""E8 (issue 13, beyond the paper): the paper's pipeline on a 6-DoF industrial arm, the UR5 of
+example-robot-data through pinocchio (`fdd_ftc.arm.PinocchioArm`), with the generic n-joint blocks.
+
+Set-up, fixed before any result was looked at (D29):
+
+- Arm: the UR5 URDF (6 revolute joints), torque limits from the URDF (150, 150, 150, 28, 28, 28 N m, D5
+  generalised), Te = 1 ms, RK4 plant (D3), E3's true noise on every joint (Q = 1e-7 on each velocity,
+  R = 1e-3 on each encoder, D4), no disturbance.
+- Reference: θd_i = offset_i + 0.5 sin(ω_i t), ω = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0) rad/s, offsets
+  (0, −π/2, 0, −π/2, 0, 0) rad (the upper arm and forearm upright). Feasibility is checked, not tuned: the
+  torque that tracks θd exactly must stay within 30 % of each limit, so a 70 % loss of effectiveness leaves
+  the FTC law room (the table ``e8_setup`` gives the share; the run stops with an error otherwise).
+  x0 = [θd(0) + 0.1 rad, 0] (an initial error, as the paper's x0 ≠ θd(0)), x̂0 = 0 (D8).
+- Faults (E3's magnitudes, the schedule scaled to the horizon H): abrupt ρ2 = 0.7 (shoulder lift) for
+  t ≥ 0.5 H; intermittent ρ3 = 0.4 (elbow) on [0.3 H, 0.8 H). The shoulder and elbow carry the gravity load,
+  so their torques never vanish and ρ is observable on them (∂θ̈/∂ρ = −D⁻¹ diag(u), SPEC §2).
+- Gains: the paper's/SPEC's, unchanged (SMC λ = k = 5; NTSC β = 5, p/q = 5/3, μ = 0.05, ε = 1e-3, dm = 0;
+  computed torque Kp = 25, Kd = 10, D23). Every law acts through the arm's inverse dynamics
+  (u = D acc + C θ̇ + g), so its error dynamics do not depend on the arm's inertia: the gains carry over
+  without a rule in the inertia. Not tuned on the UR5.
+- Filters: E3's assumed covariances Q̂0 = R̂0 = 1e-20, P0 = I, b = 0.999 (D8, D10, D11), the literal
+  reading of Algorithm 2 unless ``--reading`` says otherwise; the decision thresholds are calibrated as in
+  D12 (fault-free runs of the same set-up on seeds 1000 + base seed + i, margin 1.2, start-up 0.1 H).
+
+Parts (mirroring E1, E3, E4, E5): ``estimation`` (EKF vs A-EKF on fault-free runs under computed torque,
+RMSE per state after the start-up), ``fdd`` (AEKF vs A-AEKF on faulty runs under computed torque: detection,
+isolation, delay, false alarms, ρ̂ RMSE), ``control`` (SMC vs NTSC on the true state, fault-free: RMSE after
+the start-up and chattering), ``ftc`` (closed loop with the A-AEKF and the decision in the loop, estimate
+fed back: NTSC without FTC, NTSC-FTC, and NTSC-FTC with ideal fault knowledge and the true state).
+
+Windows (fractions of H): start-up [0, 0.1), fault-free [0.1, 0.3), ρ3 only [0.3, 0.5), both [0.5, 0.8),
+ρ2 only [0.8, 1]. Claims as data, criteria those of E1/E3/E4/E5 (constants restated here; no experiment
+imports another), and ``e8-generalises``: all of them at once.
+
+Recording ``e8.rrd``: ``arm/<variant>`` the arm in 3-D (base, joint origins and tool0 from pinocchio's
+forward kinematics as a line strip, 50 Hz; ``arm/reference`` on θd), ``fault/true/rho<i>``,
+``fdd/<filter>/rho_hat<i>``, ``fdd/<filter>/flag<i>``, ``tracking/<variant>/e<i>``, ``control/<variant>/u<i>``
+(seed 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import rerun as rr
+
+from ..arm_loop import simulate_arm
+from ..arm_scenario import ArmScenario
+from ..claims import AllOf, AnyOf, Claim, Compare, Measurement
+from ..control import metrics as M
+from ..control.computed_torque import ComputedTorque
+from ..control.ftc import FaultTolerant, TrueFault
+from ..control.gains import NTSCGains, SMCGains
+from ..control.ntsc import NTSC
+from ..control.smc import SMC
+from ..estimation.calibration import DEFAULT_MARGIN, thresholds_from_residuals
+from ..estimation.decision import ThresholdDecision
+from ..estimation.ekf import FilterConfig
+from ..estimation.evaluation import paired_lower
+from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time, rho_rmse_steady
+from ..estimation.run import run_filter
+from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
+from ..recording import Recording
+from ..reference import Reference
+from ..reports import Table, summarise
+from ..scenario import Fault
+from .common import ALPHA, COLORS, divergence_text
+from .registry import ExperimentResult, RunContext, experiment
+
+ROBOT = "ur5"
+PROFILES = {"quick": dict(horizon=2.0, seeds=2, cal_seeds=1), "paper": dict(horizon=5.0, seeds=8, cal_seeds=2)}
+OMEGA = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)  # rad/s per joint
+AMPLITUDE = 0.5  # rad
+OFFSET = (0.0, -math.pi / 2, 0.0, -math.pi / 2, 0.0, 0.0)  # rad: upper arm and forearm upright
+X0_ERROR = 0.1  # rad, initial position error on every joint
+FEASIBLE_SHARE = 0.3  # the exact-tracking torque must stay within this share of each limit (set-up check)
+STARTUP = 0.1  # fraction of H: the filters' start-up transient (D12's 2 s of 20 s)
+WINDOWS = ((0.1, 0.3, "fault-free"), (0.3, 0.5, "ρ3 only"), (0.5, 0.8, "ρ2 and ρ3"), (0.8, 1.0, "ρ2 only"))
+TRACK_RMSE = 0.05  # rad (E5's): a window's RMSE below this counts as tracking
+CHATTER_FREE, CHATTERS = 1.5, 5.0  # E4's: torque total variation / u_ref's
+FILTER_SETTINGS = dict(Q0=ASSUMED_COVARIANCE, R0=ASSUMED_COVARIANCE)  # E3's assumed covariances (SPEC §5)
+LOG_HZ = 50.0
+
+
+def state_labels(n: int) -> list[str]:
+    return [f"θ{i + 1}" for i in range(n)] + [f"θ̇{i + 1}" for i in range(n)]
+
+
+def e8_scenario(horizon: float, seeds, faults: bool = True) -> ArmScenario:
+    """The E8 scenario (module docstring); ``faults=False`` the fault-free one."""
+    ref = Reference(amplitude=(AMPLITUDE,) * 6, omega=OMEGA, phase=(0.0,) * 6, offset=OFFSET)
+    q0 = np.asarray(ref.sample(0.0)[0]) + X0_ERROR
+    fl = (Fault(2, 0.7, 0.5 * horizon, n_actuators=6),
+          Fault(3, 0.4, 0.3 * horizon, 0.8 * horizon, kind="interval", n_actuators=6)) if faults else ()
+    return ArmScenario(robot=ROBOT, name="e8_ur5" if faults else "e8_ur5_fault_free", horizon=horizon, reference=ref,
+                       x0=tuple(q0) + (0.0,) * 6, faults=fl, Q=E3_TRUE_Q, R=E3_TRUE_R, seeds=tuple(seeds))
+
+
+def feasibility(sc: ArmScenario) -> np.ndarray:
+    """(n,): max over the horizon of |τ| tracking θd exactly (inverse dynamics) / the joint's torque limit."""
+    t = sc.times()[:: max(1, int(round(0.01 / sc.Te)))]
+    q, dq, ddq = sc.reference.sample(t)
+    return np.abs(sc.arm.inverse_dynamics(q, dq, ddq)).max(axis=0) / sc.tau_max
+
+
+def _filter(name: str, sc: ArmScenario, ctx) -> FilterConfig:
+    n = sc.n
+    x0 = tuple(sc.x_hat0) + ((0.0,) * n if name in ("aekf", "a_aekf") else ())
+    return FilterConfig(name=name, Te=sc.Te, arm=sc.arm, x0=x0, **{**FILTER_SETTINGS, **ctx.reading.overrides("filter")})
+
+
+def _mask(t, H, lo, hi):
+    return (t >= lo * H - 1e-12) & ((t < hi * H - 1e-12) if hi < 1.0 else np.ones_like(t, dtype=bool))
+
+
+# -- the parts -------------------------------------------------------------------------------------------------
+
+
+def _estimation(ctx, sc_free, seeds, rec_free):
+    H, t = sc_free.horizon, rec_free.t
+    after = t >= STARTUP * H
+    out, rmse = {}, {}
+    for name in ("ekf", "a_ekf"):
+        res = run_filter(_filter(name, sc_free, ctx).build(), rec_free.u_applied, rec_free.y, Te=sc_free.Te, t=t)
+        err = res.x_hat[:, after, : 2 * sc_free.n] - rec_free.x[:, after]
+        rmse[name] = np.sqrt(np.mean(err**2, axis=1))  # (S, 2n); NaN where a filter diverged
+        out[name] = res
+    return out, rmse
+
+
+def _fdd(ctx, sc, seeds, rec, thresholds):
+    H, t = sc.horizon, rec.t
+    events = events_from_scenario(sc)
+    out = {}
+    for name in ("aekf", "a_aekf"):
+        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=t)
+        flags = ThresholdDecision(thresholds[name], n_actuators=sc.n)(res.rho_hat)
+        m = event_metrics(t, flags, res.rho_hat, rec.rho, events, startup=STARTUP * H, settle=0.05 * H)
+        m["false_alarm"] = false_alarm_time(t, flags, rec.rho, startup=STARTUP * H, settle=0.05 * H)
+        m["rho_rmse"] = rho_rmse_steady(t, res.rho_hat, rec.rho, startup=STARTUP * H, settle=0.05 * H)
+        m["labels"] = [e.label for e in events]
+        out[name] = (res, flags, m)
+    return out
+
+
+def _calibrate(ctx, prof, horizon):
+    """D12 thresholds per augmented filter from fault-free computed-torque runs on disjoint seeds."""
+    cal_seeds = [1000 + ctx.base_seed + i for i in range(prof["cal_seeds"])]
+    sc = e8_scenario(horizon, cal_seeds, faults=False)
+    rec = simulate_arm(sc, ComputedTorque(arm=sc.arm))
+    out = {}
+    for name in ("aekf", "a_aekf"):
+        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
+        cal = thresholds_from_residuals(rec.t, res.rho_hat, name=name, startup=STARTUP * horizon, margin=DEFAULT_MARGIN)
+        out[name] = tuple(v if np.isfinite(v) else 1e300 for v in cal.thresholds)  # uncalibrated: never flags
+    return out, cal_seeds
+
+
+def _ntsc_gains(ctx) -> NTSCGains:
+    return NTSCGains().replace(**ctx.reading.overrides("ntsc")) if ctx.reading.overrides("ntsc") else NTSCGains()
+
+
+def _windows_rmse(res, H) -> dict:
+    """{window label: (S, n) RMSE of θ − θd}."""
+    e = res.error
+    return {lab: M.rmse(e[:, _mask(res.t, H, lo, hi)]) for lo, hi, lab in WINDOWS}
+
+
+# -- the experiment ------------------------------------------------------------------------------------------
+
+
+@experiment("e8", title="The paper's FDD + FTC pipeline on a 6-DoF arm (UR5, pinocchio)", reproduces="issue 13 (beyond the paper)")
+def run(ctx: RunContext) -> ExperimentResult:
+    prof = PROFILES[ctx.profile]
+    H = prof["horizon"]
+    seeds = ctx.seed_list(prof["seeds"])
+    sc = e8_scenario(H, seeds)
+    sc_free = e8_scenario(H, seeds, faults=False)
+    n = sc.n
+    share = feasibility(sc)
+    if np.any(share > FEASIBLE_SHARE):
+        raise RuntimeError(f"e8 set-up: the exact-tracking torque reaches {share.max():.0%} of a limit (> {FEASIBLE_SHARE:.0%})")
+    arm = sc.arm
+    ntsc_gains, smc_gains = _ntsc_gains(ctx), SMCGains()
+
+    # recorded runs under computed torque on the true state (D23), fault-free and faulty
+    ct = ComputedTorque(arm=arm)
+    rec_free = simulate_arm(sc_free, ct)
+    rec_fault = simulate_arm(sc, ct)
+    est, est_rmse = _estimation(ctx, sc_free, seeds, rec_free)
+    thresholds, cal_seeds = _calibrate(ctx, prof, H)
+    fdd = _fdd(ctx, sc, seeds, rec_fault, thresholds)
+
+    # control: SMC vs NTSC on the true state, fault-free
+    ctrl = {"smc": simulate_arm(sc_free, SMC(gains=smc_gains, arm=arm)),
+            "ntsc": simulate_arm(sc_free, NTSC(gains=ntsc_gains, arm=arm))}
+    q, dq, ddq = sc.reference.sample(rec_free.t)
+    u_ref = arm.inverse_dynamics(q, dq, ddq)  # the torque that tracks θd exactly
+    after = rec_free.t >= STARTUP * H
+    u_ref_tv = M.chattering_index(u_ref[after])
+
+    # closed loop with the A-AEKF and the decision in the loop
+    decision = ThresholdDecision(thresholds["a_aekf"], n_actuators=n)
+    loop = {}
+    for v in ("ntsc", "ntsc_ftc"):
+        c = NTSC(gains=ntsc_gains, arm=arm)
+        loop[v] = simulate_arm(sc, FaultTolerant(c) if v == "ntsc_ftc" else c, estimator=_filter("a_aekf", sc, ctx).build(),
+                               decision=decision, feedback="estimate", control_extras=("rho_used",))
+    loop["ntsc_ftc_ideal"] = simulate_arm(sc, TrueFault(FaultTolerant(NTSC(gains=ntsc_gains, arm=arm)), sc.rho))
+
+    tables = _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains)
+    claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
+    path = ctx.rrd_path("e8")
+    _record(ctx, path, sc, rec_fault, fdd, loop)
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds,
+                            inputs={"arm": f"{ROBOT} (example-robot-data URDF through pinocchio)",
+                                    "calibration seeds": ", ".join(map(str, cal_seeds))})
+
+
+# -- tables ----------------------------------------------------------------------------------------------------
+
+
+def _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains):
+    n, H = sc.n, sc.horizon
+    labels = state_labels(n)
+    setup = pd.DataFrame({
+        "joint": list(sc.arm.joint_names), "tau_max [N m]": sc.tau_max,
+        "exact-tracking |τ| max / tau_max": share,
+        "AEKF threshold": thresholds["aekf"], "A-AEKF threshold": thresholds["a_aekf"],
+        "fault": ["" if not any(f.actuator == j + 1 for f in sc.faults) else
+                  "; ".join(f"{f.kind} ρ = {f.magnitude:g} from {f.start:g} s" + (f" to {f.end:g} s" if f.end else "")
+                            for f in sc.faults if f.actuator == j + 1) for j in range(n)],
+    })
+    rows = []
+    for name in ("ekf", "a_ekf"):
+        for j, lab in enumerate(labels):
+            rows.append({"filter": name, "state": lab, **summarise(est_rmse[name][:, j], est[name].diverged_at)})
+    rows_fdd = []
+    for name, (res, flags, m) in fdd.items():
+        for e, lab in enumerate(m["labels"]):
+            rows_fdd.append({"filter": name, "quantity": f"event {lab}: detected share", **summarise(m["detected"][:, e].astype(float), res.diverged_at)})
+            rows_fdd.append({"filter": name, "quantity": f"event {lab}: isolated share", **summarise(m["isolated"][:, e].astype(float), res.diverged_at)})
+            rows_fdd.append({"filter": name, "quantity": f"event {lab}: detection delay [s]", **summarise(m["delay"][:, e], res.diverged_at)})
+        for j in range(n):
+            rows_fdd.append({"filter": name, "quantity": f"false-alarm time ρ{j + 1} [s]", **summarise(m["false_alarm"][:, j], res.diverged_at)})
+            rows_fdd.append({"filter": name, "quantity": f"ρ̂{j + 1} RMSE (steady windows)", **summarise(m["rho_rmse"][:, j], res.diverged_at)})
+    after = lambda r: r.t >= STARTUP * H
+    rows_c = []
+    for c, r in ctrl.items():
+        e = r.error[:, after(r)]
+        rm, tv = M.rmse(e), M.chattering_index(r.u_applied[:, after(r)]) / u_ref_tv
+        for j in range(n):
+            rows_c.append({"controller": c, "joint": j + 1, "quantity": "RMSE after start-up [rad]", **summarise(rm[:, j], r.diverged_at)})
+            rows_c.append({"controller": c, "joint": j + 1, "quantity": "torque TV / u_ref's", **summarise(tv[:, j], r.diverged_at)})
+    rows_l = []
+    for v, r in loop.items():
+        wr = _windows_rmse(r, H)
+        for lab, val in wr.items():
+            for j in range(n):
+                rows_l.append({"variant": v, "window": lab, "joint": j + 1, **summarise(val[:, j], r.diverged_at)})
+    gains = (f"Gains (SPEC §3, unchanged, D29): SMC λ = {float(smc_gains.lam)}, k = {float(smc_gains.k)}; NTSC β = "
+             f"{np.asarray(ntsc_gains.beta).tolist()}, p/q = {np.asarray(ntsc_gains.p).tolist()}/{np.asarray(ntsc_gains.q).tolist()}, "
+             f"μ = {np.asarray(ntsc_gains.mu).tolist()}; computed torque Kp = 25, Kd = 10 (D23).")
+    notes_div = " ".join(filter(None, [divergence_text(k, r.diverged_at) for k, r in {**ctrl, **loop}.items()]
+                                 + [divergence_text(k, est[k].diverged_at) for k in est]
+                                 + [divergence_text(k, fdd[k][0].diverged_at) for k in fdd]))
+    w = "; ".join(f"{lab} [{lo * H:g}, {hi * H:g}) s" for lo, hi, lab in WINDOWS)
+    return [
+        Table("e8_setup", "E8: the UR5 set-up per joint (limits from the URDF, feasibility, calibrated thresholds, faults)",
+              setup, notes=f"Thresholds: D12 on fault-free runs, seeds {cal_seeds}, margin {DEFAULT_MARGIN}, start-up {STARTUP * H:g} s. {gains}"),
+        Table("e8_estimation", "E8: EKF vs A-EKF state estimation on the UR5 (fault-free, computed torque), RMSE after the start-up",
+              pd.DataFrame(rows), notes=f"RMSE over t >= {STARTUP * H:g} s; Q̂0 = R̂0 = 1e-20, P0 = I, x̂0 = 0. {notes_div}".strip()),
+        Table("e8_fdd", "E8: AEKF vs A-AEKF fault diagnosis on the UR5 (faulty, computed torque)", pd.DataFrame(rows_fdd),
+              notes="Events and false alarms after the start-up; false alarms and ρ̂ RMSE outside 0.05 H after any change of ρ."),
+        Table("e8_control", "E8: SMC vs NTSC on the UR5 (true state, fault-free)", pd.DataFrame(rows_c),
+              notes="Torque TV / u_ref's: total variation of the applied torque after the start-up over that of the exact-tracking torque."),
+        Table("e8_ftc", "E8: closed loop with the A-AEKF + decision in the loop (estimate fed back), RMSE of θ − θd per window",
+              pd.DataFrame(rows_l), notes=f"Windows: {w}. ntsc_ftc_ideal: true state and true ρ(t)."),
+    ]
+
+
+# -- claims ----------------------------------------------------------------------------------------------------
+
+
+def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
+    n, H = sc.n, sc.horizon
+    labels = state_labels(n)
+    S = est_rmse["ekf"].shape[0]
+    claims = []
+    # estimation (E1's criterion per state)
+    ms, terms = {"n": Measurement(S, "seeds")}, []
+    for j, lab in enumerate(labels):
+        c = paired_lower(est_rmse["ekf"][:, j], est_rmse["a_ekf"][:, j])
+        ms[f"ekf{j}"] = Measurement(np.mean(est_rmse["ekf"][:, j]), f"EKF mean RMSE {lab}")
+        ms[f"aekf{j}"] = Measurement(np.mean(est_rmse["a_ekf"][:, j]), f"A-EKF mean RMSE {lab}")
+        ms[f"wins{j}"] = Measurement(c["wins"], f"seeds with the A-EKF lower, {lab}")
+        ms[f"p{j}"] = Measurement(c["p"], f"Wilcoxon p, {lab}")
+        every = AllOf((Compare(f"wins{j}", "==", "n"), Compare(f"aekf{j}", "<", f"ekf{j}")))
+        terms.append(every if S < 6 else AnyOf((AllOf((Compare(f"p{j}", "<", ALPHA), Compare(f"aekf{j}", "<", f"ekf{j}"))), every)))
+    claims.append(Claim(
+        "e8-estimation", "UR5: the A-EKF estimates every state with a lower RMSE than the EKF (E1's claim on 6 joints)",
+        ms, AllOf(tuple(terms)),
+        "; ".join(f"{lab}: EKF {{ekf{j}}} vs A-EKF {{aekf{j}}} (lower in {{wins{j}:d}}/{{n:d}})" for j, lab in enumerate(labels)),
+        notes=f"Mean RMSE over seeds after {STARTUP * H:g} s; paired one-sided Wilcoxon, or all seeds when fewer than 6.",
+    ))
+    # fault diagnosis (E5's in-loop criterion, here on the recorded runs) and A-AEKF vs AEKF
+    _, _, m = fdd["a_aekf"]
+    _, _, m0 = fdd["aekf"]
+    faulted = sorted({f.actuator - 1 for f in sc.faults})
+    claims.append(Claim(
+        "e8-fdd", "UR5: the A-AEKF with the decision logic detects and isolates both actuator faults (abrupt and intermittent)",
+        {"detected": Measurement(m["detected"], "detected (run, event)"), "isolated": Measurement(m["isolated"], "isolated (run, event)"),
+         "detected_share": Measurement(m["detected"].mean(0), "share of runs detecting each event"),
+         "isolated_share": Measurement(m["isolated"].mean(0), "share of runs isolating each event"),
+         "false_alarm": Measurement(m["false_alarm"].mean(0), "mean false-alarm time per actuator", "s")},
+        AllOf((Compare("detected", "==", 1), Compare("isolated", "==", 1))),
+        "per event (" + "; ".join(m["labels"]) + "): detected {detected_share:.0%}, isolated {isolated_share:.0%}; "
+        "false-alarm time per actuator {false_alarm} s" + f" (mean of {S} seeds)",
+    ))
+    claims.append(Claim(
+        "e8-fdd-adaptive", "UR5: the A-AEKF estimates the fault sizes more accurately than the AEKF (ρ̂ RMSE, faulted actuators)",
+        {"a_aekf": Measurement(m["rho_rmse"][:, faulted].mean(0), "A-AEKF mean ρ̂ RMSE on the faulted actuators"),
+         "aekf": Measurement(m0["rho_rmse"][:, faulted].mean(0), "AEKF mean ρ̂ RMSE on the faulted actuators")},
+        Compare("a_aekf", "<", "aekf"),
+        "ρ̂ RMSE on the steady windows, actuators " + ", ".join(str(j + 1) for j in faulted) + ": A-AEKF {a_aekf} vs AEKF {aekf}",
+    ))
+    # control (E4's criteria)
+    after = lambda r: r.t >= STARTUP * H
+    rm = {c: M.rmse(r.error[:, after(r)]) for c, r in ctrl.items()}
+    tv = {c: M.chattering_index(r.u_applied[:, after(r)]) / u_ref_tv for c, r in ctrl.items()}
+    claims.append(Claim(
+        "e8-ntsc-vs-smc", "UR5: NTSC tracks more accurately than SMC and is chattering-free where SMC chatters (E4's claims)",
+        {"ntsc": Measurement(rm["ntsc"].mean(0), "NTSC mean RMSE after the start-up", "rad"),
+         "smc": Measurement(rm["smc"].mean(0), "SMC mean RMSE after the start-up", "rad"),
+         "ntsc_tv": Measurement(tv["ntsc"], "NTSC torque TV / u_ref's (run, joint)"),
+         "smc_tv": Measurement(tv["smc"], "SMC torque TV / u_ref's (run, joint)"),
+         "ntsc_tv_mean": Measurement(tv["ntsc"].mean(0), "mean per joint"), "smc_tv_mean": Measurement(tv["smc"].mean(0), "mean per joint")},
+        AllOf((Compare("ntsc", "<=", "smc"), Compare("ntsc_tv", "<=", CHATTER_FREE), Compare("smc_tv", ">=", CHATTERS))),
+        "RMSE after the start-up per joint: NTSC {ntsc} vs SMC {smc} rad; torque TV / u_ref's: NTSC {ntsc_tv_mean}, SMC {smc_tv_mean}",
+    ))
+    # closed-loop FTC (E5's criteria)
+    wr = {v: _windows_rmse(r, H) for v, r in loop.items()}
+    keys = [lab for _, _, lab in WINDOWS]
+    pre, faulty = keys[0], keys[1:]
+    mean = lambda v, k: wr[v][k].mean(0)
+    per_window = lambda v: np.array([mean(v, k) for k in faulty])
+    claims.append(Claim(
+        "e8-no-ftc-degrades", "UR5: without FTC, the NTSC's tracking degrades after the actuator faults",
+        {"pre": Measurement(mean("ntsc", pre), "NTSC fault-free RMSE", "rad"),
+         "ratio": Measurement(per_window("ntsc") / mean("ntsc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)")},
+        AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", 2.0, over="any"))),
+        "NTSC without FTC, A-AEKF feedback: RMSE per faulty window / fault-free {ratio}; fault-free RMSE {pre} rad",
+    ))
+    claims.append(Claim(
+        "e8-ftc-keeps-tracking", "UR5: NTSC-FTC with the A-AEKF and the decision in the loop keeps tracking after the faults",
+        {"ratio": Measurement(per_window("ntsc_ftc") / mean("ntsc_ftc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)"),
+         "faulty": Measurement(per_window("ntsc_ftc"), "RMSE per faulty window (window, joint)", "rad")},
+        AllOf((Compare("ratio", "<=", 2.0), Compare("faulty", "<", TRACK_RMSE))),
+        "NTSC-FTC, A-AEKF + decision: RMSE per faulty window / fault-free {ratio}; RMSE per faulty window {faulty} rad",
+    ))
+    claims.append(Claim(
+        "e8-close-to-ideal", "UR5: NTSC-FTC with the FDD in the loop performs close to FTC with perfect fault knowledge",
+        {"ratio": Measurement(per_window("ntsc_ftc") / per_window("ntsc_ftc_ideal"), "RMSE ntsc_ftc / ntsc_ftc_ideal (window, joint)"),
+         "faulty": Measurement(per_window("ntsc_ftc"), "ntsc_ftc RMSE per faulty window (window, joint)", "rad"),
+         "ideal": Measurement(per_window("ntsc_ftc_ideal"), "ideal RMSE per faulty window (window, joint)", "rad")},
+        AllOf((Compare("ratio", "<=", 1.5), Compare("faulty", "<", TRACK_RMSE))),
+        "RMSE ntsc_ftc / ideal per faulty window (window x joint): {ratio}; ntsc_ftc {faulty} rad, ideal {ideal} rad",
+    ))
+    # all of them at once
+    ms, terms = {}, []
+    for c in claims:
+        for k, v in c.measurements.items():
+            ms[f"{c.id}:{k}"] = v
+        terms.append(_prefixed(c.criterion, f"{c.id}:"))
+    claims.append(Claim(
+        "e8-generalises", "The scheme (A-AEKF FDD + decision + NTSC-FTC) generalises to a 6-DoF arm (UR5): every E8 claim holds",
+        ms, AllOf(tuple(terms)), " ".join(f"{c.id}: {c.verdict}." for c in claims),
+        notes="The conjunction of the E8 claims above, on their own measurements.",
+    ))
+    return claims
+
+
+def _prefixed(c, prefix: str):
+    """A criterion with its measurement names prefixed (the conjunction claim holds every part's numbers)."""
+    if isinstance(c, Compare):
+        right = f"{prefix}{c.right}" if isinstance(c.right, str) else c.right
+        return Compare(f"{prefix}{c.left}", c.op, right, c.over)
+    if isinstance(c, AllOf):
+        return AllOf(tuple(_prefixed(t, prefix) for t in c.terms))
+    if isinstance(c, AnyOf):
+        return AnyOf(tuple(_prefixed(t, prefix) for t in c.terms))
+    raise TypeError(f"unexpected criterion {c!r}")
+
+
+# -- recording -------------------------------------------------------------------------------------------------
+
+
+def _record(ctx, path, sc, rec_fault, fdd, loop) -> None:
+    n, t = sc.n, rec_fault.t
+    stride = max(1, int(round(1.0 / (LOG_HZ * sc.Te))))
+    ts = t[::stride]
+    with Recording(path, "e8", seed=int(sc.seeds[0]), properties=ctx.recording_properties) as rec:
+        for j in range(n):
+            rec.scalars(f"fault/true/rho{j + 1}", t, rec_fault.rho[:, j])
+        for name, (res, flags, _) in fdd.items():
+            for j in range(n):
+                rec.scalars(f"fdd/{name}/rho_hat{j + 1}", t, res.rho_hat[0, :, j], method=name)
+                rec.scalars(f"fdd/{name}/flag{j + 1}", t, flags[0, :, j].astype(float), method=name)
+        for v, r in loop.items():
+            for j in range(n):
+                rec.scalars(f"tracking/{v}/e{j + 1}", t, r.error[0, :, j])
+                rec.scalars(f"control/{v}/u{j + 1}", t, r.u_applied[0, :, j])
+        arm = sc.arm
+        draws = {"reference": loop["ntsc_ftc"].theta_d[::stride], **{v: r.x[0, ::stride, :n] for v, r in loop.items()}}
+        for v, q in draws.items():
+            pts = arm.link_points(np.nan_to_num(q))
+            rec.line_strips_3d(f"arm/{v}", ts, pts)
+            color = COLORS.get(v, COLORS.get("truth") if v == "reference" else None)
+            rec.static(f"arm/{v}", rr.LineStrips3D.from_fields(colors=[color] if color is not None else None, radii=[0.01]))
