@@ -64,3 +64,59 @@ def test_ur5_augmented_euler_map_batch100(benchmark, ur5):
     model = EulerModel(ur5, 1e-3, augmented=True)
     compare(benchmark, "arm_ur5_euler_map_augmented_batch100", lambda: model.predict(X, t),
             _bare(ur5, "computeABADerivatives", 100), per=100, peer_per=100)
+
+
+# -- stage B: the UR5 filter step and closed loop (issue 13) ------------------------------------------------
+
+
+@pytest.mark.parametrize("B", [1, 100])
+def test_ur5_a_aekf_step(benchmark, ur5, B):
+    """One A-AEKF step on the UR5 (18 states, 6 encoders; numpy reference path over PinocchioArm) per run,
+    vs filterpy's bare EKF step of the same size (18 states, 6 measurements, linear F and H)."""
+    from harness import filterpy_bare_step
+
+    from fdd_ftc.estimation.ekf import FilterConfig
+
+    filt = FilterConfig(name="a_aekf", arm=ur5, Q0=1e-20, R0=1e-20).build()
+    filt.reset(B)
+    rng = np.random.default_rng(1)
+    u, y = rng.normal(size=(B, 6)) * 10, rng.normal(size=(B, 6)) * 0.1
+    compare(benchmark, f"ur5_a_aekf_step_batch{B}", lambda: filt.step(u, y), filterpy_bare_step(18, 6), per=B)
+
+
+@pytest.mark.parametrize("B", [1, 100])
+def test_ur5_closed_loop_step(benchmark, ur5, B):
+    """E8's closed loop per run-step (encoders, A-AEKF, decision, NTSC-FTC, RK4 over PinocchioArm; 20 steps),
+    vs the bare pinocchio calls one run-step makes (4 ABA for RK4, ABA derivatives for the filter's Jacobian,
+    RNEA for the law): the ratio is the share of the time pinocchio itself takes."""
+    import pinocchio as pin
+
+    from fdd_ftc.arm_loop import simulate_arm
+    from fdd_ftc.arm_scenario import ArmScenario
+    from fdd_ftc.control.ftc import FaultTolerant
+    from fdd_ftc.control.ntsc import NTSC
+    from fdd_ftc.estimation.decision import ThresholdDecision
+    from fdd_ftc.estimation.ekf import FilterConfig
+    from fdd_ftc.experiments.e8_ur5 import e8_scenario
+
+    steps = 20
+    sc = e8_scenario(1.0, range(B)).with_(horizon=steps * 1e-3)
+    assert isinstance(sc, ArmScenario)
+
+    def ours():
+        est = FilterConfig(name="a_aekf", arm=ur5, Q0=1e-20, R0=1e-20).build()
+        simulate_arm(sc, FaultTolerant(NTSC(arm=ur5)), estimator=est, decision=ThresholdDecision((0.1,) * 6, n_actuators=6),
+                     feedback="estimate")
+
+    m, d = ur5.model, ur5.model.createData()
+    q, v, t = _sample(B)
+
+    def bare():
+        for _ in range(steps + 1):
+            for i in range(B):
+                for _ in range(4):
+                    pin.aba(m, d, q[i], v[i], t[i])
+                pin.computeABADerivatives(m, d, q[i], v[i], t[i])
+                pin.rnea(m, d, q[i], v[i], t[i])
+
+    compare(benchmark, f"ur5_closed_loop_batch{B}", ours, bare, per=B * (steps + 1), peer_per=B * (steps + 1), rounds=3)

@@ -63,16 +63,17 @@ def compare(benchmark, key: str, ours, peer, *, per: float = 1.0, peer_per: floa
     return ratio
 
 
-def filterpy_bare_step():
-    """The peer: filterpy's ExtendedKalmanFilter, 6 states, 2 measurements, bare linear predict()+update()."""
+def filterpy_bare_step(dim_x: int = 6, dim_z: int = 2):
+    """The peer: filterpy's ExtendedKalmanFilter, ``dim_x`` states (default 6, the 2-DoF A-AEKF's), ``dim_z``
+    measurements (2), bare linear predict()+update()."""
     from filterpy.kalman import ExtendedKalmanFilter
 
-    ekf = ExtendedKalmanFilter(dim_x=6, dim_z=2)
-    ekf.F = np.eye(6) + 1e-3 * np.eye(6, k=2)
-    ekf.Q = 1e-6 * np.eye(6)
-    ekf.R = 1e-3 * np.eye(2)
-    H = np.hstack([np.eye(2), np.zeros((2, 4))])
-    z = np.array([0.1, -0.2])
+    ekf = ExtendedKalmanFilter(dim_x=dim_x, dim_z=dim_z)
+    ekf.F = np.eye(dim_x) + 1e-3 * np.eye(dim_x, k=dim_z)
+    ekf.Q = 1e-6 * np.eye(dim_x)
+    ekf.R = 1e-3 * np.eye(dim_z)
+    H = np.hstack([np.eye(dim_z), np.zeros((dim_z, dim_x - dim_z))])
+    z = np.linspace(0.1, -0.2, dim_z)
     jac = lambda x: H
     hx = lambda x: H @ x
 

@@ -28,7 +28,7 @@ generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.sim
     magnitude = 0.7
     start = 2.0
 
-Decisions (SPEC is silent beyond 2 joints): the noise is constant and diagonal (the paper's E3/E4 noise has
+Decisions (D29; SPEC is silent beyond 2 joints): the noise is constant and diagonal (the paper's E3/E4 noise has
 that form; piecewise schedules, dropouts and sensor events stay with the 2-DoF scenario); there is no
 disturbance d(t) (D6's two-joint form does not extend uniquely); the torque limits are the URDF's effort
 limits (D5 generalised: ``|u_i| <= tau_max_i``).
