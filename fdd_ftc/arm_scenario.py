@@ -216,6 +216,17 @@ class ArmScenario:
             raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
 
 
+def names_a_robot(path) -> bool:
+    """Does the TOML scenario file ``path`` name an n-joint arm (``[arm] robot = ...`` or ``urdf = ...``)? A file
+    that cannot be read or parsed answers False (the 2-DoF loader then reports the error)."""
+    try:
+        data = tomllib.loads(validate.read_text_file(path, "scenario file"))
+    except (ConfigError, tomllib.TOMLDecodeError, RecursionError):
+        return False
+    arm = data.get("arm")
+    return isinstance(arm, dict) and any(k in arm for k in ARM_KEYS)
+
+
 def _fault(data, i: int, n: int) -> Fault:
     where = f"faults[{i}]"
     if not isinstance(data, dict):

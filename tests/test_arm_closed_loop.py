@@ -207,3 +207,19 @@ def test_e8_quick_runs_and_writes_its_tables_claims_and_recording(tmp_path, monk
     assert "e8" in (tmp_path / "claims.md").read_text()
     entities = recorded_entities(tmp_path / "rrd/e8.rrd")
     assert {"arm/ntsc_ftc", "arm/reference", "fdd/a_aekf/rho_hat2", "fault/true/rho3"} <= entities
+
+
+def test_cli_simulates_an_n_joint_scenario_file(tmp_path, fdd_ftc_cli, rerun_cli):
+    from fdd_ftc.recording import recorded_entities
+
+    (tmp_path / "ur5.toml").write_text(
+        'horizon = 0.05\nQ = 1e-7\nR = 1e-3\nseeds = 2\n[arm]\nrobot = "ur5"\n'
+        '[reference]\namplitude = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\nomega = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]\n')
+    out = tmp_path / "ur5.rrd"
+    done = fdd_ftc_cli("simulate", tmp_path / "ur5.toml", "--out", out, "--seeds", "1")
+    assert done.returncode == 0, done.stderr
+    assert rerun_cli("rrd", "verify", out).returncode == 0
+    assert {"arm/computed_torque", "arm/reference", "truth/theta6", "tracking/computed_torque/e6", "fault/true/rho6"} <= recorded_entities(out)
+    (tmp_path / "bad.toml").write_text('horizon = 0.05\n[arm]\nrobot = "ur5"\n[[faults]]\nactuator = 9\nmagnitude = 0.5\n')
+    bad = fdd_ftc_cli("simulate", tmp_path / "bad.toml", "--out", tmp_path / "bad.rrd")
+    assert bad.returncode != 0 and "faults[0].actuator" in bad.stderr and "Traceback" not in bad.stderr

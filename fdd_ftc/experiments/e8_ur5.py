@@ -48,6 +48,7 @@ import rerun as rr
 
 from ..arm_loop import simulate_arm
 from ..arm_scenario import ArmScenario
+from ..arm_views import arm_frames_3d
 from ..claims import AllOf, AnyOf, Claim, Compare, Measurement
 from ..control import metrics as M
 from ..control.computed_torque import ComputedTorque
@@ -81,7 +82,6 @@ WINDOWS = ((0.1, 0.3, "fault-free"), (0.3, 0.5, "ρ3 only"), (0.5, 0.8, "ρ2 and
 TRACK_RMSE = 0.05  # rad (E5's): a window's RMSE below this counts as tracking
 CHATTER_FREE, CHATTERS = 1.5, 5.0  # E4's: torque total variation / u_ref's
 FILTER_SETTINGS = dict(Q0=ASSUMED_COVARIANCE, R0=ASSUMED_COVARIANCE)  # E3's assumed covariances (SPEC §5)
-LOG_HZ = 50.0
 
 
 def state_labels(n: int) -> list[str]:
@@ -399,8 +399,6 @@ def _prefixed(c, prefix: str):
 
 def _record(ctx, path, sc, rec_fault, fdd, loop) -> None:
     n, t = sc.n, rec_fault.t
-    stride = max(1, int(round(1.0 / (LOG_HZ * sc.Te))))
-    ts = t[::stride]
     with Recording(path, "e8", seed=int(sc.seeds[0]), properties=ctx.recording_properties) as rec:
         for j in range(n):
             rec.scalars(f"fault/true/rho{j + 1}", t, rec_fault.rho[:, j])
@@ -412,10 +410,8 @@ def _record(ctx, path, sc, rec_fault, fdd, loop) -> None:
             for j in range(n):
                 rec.scalars(f"tracking/{v}/e{j + 1}", t, r.error[0, :, j])
                 rec.scalars(f"control/{v}/u{j + 1}", t, r.u_applied[0, :, j])
-        arm = sc.arm
-        draws = {"reference": loop["ntsc_ftc"].theta_d[::stride], **{v: r.x[0, ::stride, :n] for v, r in loop.items()}}
+        draws = {"reference": loop["ntsc_ftc"].theta_d, **{v: r.x[0, :, :n] for v, r in loop.items()}}
         for v, q in draws.items():
-            pts = arm.link_points(np.nan_to_num(q))
-            rec.line_strips_3d(f"arm/{v}", ts, pts)
+            rec.line_strips_3d(f"arm/{v}", *arm_frames_3d(sc.arm, t, q, sc.Te))  # 3-D, 50 Hz
             color = COLORS.get(v, COLORS.get("truth") if v == "reference" else None)
             rec.static(f"arm/{v}", rr.LineStrips3D.from_fields(colors=[color] if color is not None else None, radii=[0.01]))

@@ -22,7 +22,8 @@ Outputs:
 E5's working estimator: a rule fixed before any claim is judged picks, among the literal and the
 one-axis filter readings, the one whose A-AEKF has the lowest mean θ̇ RMSE on fault-free closed-loop runs
 of E5's scenario with seeds disjoint from E5's (``2000 + base seed + i``); E5 is then judged under that
-reading with thresholds calibrated on fault-free runs (D12). The claims' own data never choose a reading.
+reading with thresholds calibrated on fault-free runs (D12). E8 (the same pipeline on the UR5) is judged under
+that reading too (its thresholds are D12's in every reading). The claims' own data never choose a reading.
 """
 
 from __future__ import annotations
@@ -43,6 +44,9 @@ SYMBOL = {REPRODUCED: "✔", NOT_REPRODUCED: "✘", NOT_JUDGED: "?"}
 CROSS_EXPERIMENTS = ("e1", "e2", "e3")
 WORKING = "working estimator"  # the column of E5 under the rule-chosen reading
 WORKING_SEEDS = {"quick": 2, "paper": 4}  # fault-free selection runs (seeds 2000 + base + i)
+# judged under the working estimator besides the literal reading: E5, and E8 (the same pipeline on the UR5,
+# issue 13; the reading is E5's rule's choice, not one picked on the UR5)
+WORKING_EXPERIMENTS = ("e5", "e8")
 
 
 def study_plan() -> list[tuple[Reading, str, tuple[str, ...]]]:
@@ -196,7 +200,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
         raise ConfigError("--reading", ctx.reading.label, "the readings study tries every reading itself; run it without --reading")
     plan = study_plan()
-    experiments = sorted({e for _, _, es in plan for e in es} | {"e5"})
+    experiments = sorted({e for _, _, es in plan for e in es} | set(WORKING_EXPERIMENTS))
     cells, statements = [], {}
     with tempfile.TemporaryDirectory(prefix="fdd-ftc-readings-") as tmp:
         literal = {}
@@ -211,9 +215,10 @@ def run(ctx: RunContext) -> ExperimentResult:
                 cells.append(_cell(c, r.label, kind, eid, literal[eid][c.id].verdict))
         chosen, selection = working_reading(ctx)
         print(f"readings study: working estimator for E5 = {chosen.label}", file=sys.stderr)
-        for c in _claims(ctx, "e5", chosen, tmp):
-            cells.append({**_cell(c, WORKING, "working estimator", "e5", literal["e5"][c.id].verdict), "reading": WORKING})
-            cells[-1]["deciding"] = f"[{chosen.label}] " + cells[-1]["deciding"]
+        for eid in WORKING_EXPERIMENTS:
+            for c in _claims(ctx, eid, chosen, tmp):
+                cells.append({**_cell(c, WORKING, "working estimator", eid, literal[eid][c.id].verdict), "reading": WORKING})
+                cells[-1]["deciding"] = f"[{chosen.label}] " + cells[-1]["deciding"]
     frame = pd.DataFrame(cells)
     summary = robustness(frame, statements)
     n_rob = int((summary.status == "robust").sum())
@@ -221,7 +226,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     tables = [
         Table("claims_robustness", "Readings study: which verdicts survive other readings of the paper", summary,
               notes=head + " Readings: one axis at a time from the literal reading on the experiments the axis affects, "
-              "the guard × Q̂ shape × b cross product on E1-E3, and E5 with the working estimator (fdd_ftc.experiments."
+              "the guard × Q̂ shape × b cross product on E1-E3, and E5 and E8 with the working estimator (fdd_ftc.experiments."
               "readings_study). No reading is chosen by the verdict it gives."),
         Table("claims_grid", "Readings study: claims × readings (✔ reproduced, ✘ not reproduced, ? not judged)", grid(frame),
               notes="Columns: the literal reading, each one-axis reading (`fdd-ftc readings` lists them), the working "
@@ -232,7 +237,7 @@ def run(ctx: RunContext) -> ExperimentResult:
               "with its numbers (fdd_ftc.claims.deciding). 'flips': the verdict differs from the literal one."),
         Table("e5_working_estimator", "Readings study: the working estimator chosen for E5 by a rule fixed in advance", selection,
               notes=f"Rule: the lowest mean θ̇ RMSE of the A-AEKF after the start-up on fault-free E5 runs with seeds "
-              f"2000 + base seed + i (disjoint from E5's); E5 then runs under the chosen reading ({chosen.label}) with "
+              f"2000 + base seed + i (disjoint from E5's); E5 and E8 then run under the chosen reading ({chosen.label}) with "
               "thresholds calibrated on fault-free runs (D12). Its verdicts are the 'working estimator' column of claims_grid."),
     ]
     seeds = sorted(ctx.produced.get("study_seeds", set()))  # every seed a sub-run used (literal runs of this invocation
@@ -240,7 +245,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     from ..figures import claims_matrix
 
     figures = {"readings_claims_matrix": claims_matrix(verdict_frame(frame), title=(
-        f"Claims x readings: {head} Columns: the literal reading, each reading of one ambiguous point, and E5 with "
+        f"Claims x readings: {head} Columns: the literal reading, each reading of one ambiguous point, and E5 and E8 with "
         "the working estimator; blank: the reading cannot affect that claim's experiment."))}
     return ExperimentResult(tables=tables, claims=[], recordings=[], seeds=seeds, figures=figures,
                             inputs={"readings": f"{len(plan)} readings (one axis at a time, guard × Q̂ × b) + E5's working estimator"})
