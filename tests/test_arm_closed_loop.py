@@ -223,3 +223,28 @@ def test_cli_simulates_an_n_joint_scenario_file(tmp_path, fdd_ftc_cli, rerun_cli
     (tmp_path / "bad.toml").write_text('horizon = 0.05\n[arm]\nrobot = "ur5"\n[[faults]]\nactuator = 9\nmagnitude = 0.5\n')
     bad = fdd_ftc_cli("simulate", tmp_path / "bad.toml", "--out", tmp_path / "bad.rrd")
     assert bad.returncode != 0 and "faults[0].actuator" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_compiled_positive_definite_test_gives_the_reference_pivots_verdicts():
+    """`is_positive_definite` (compiled, what the generic filters call every sample) against its numpy
+    definition: random PD, indefinite, NaN and numerically singular (the A-AEKF's R̂0 = 1e-20 case) batches."""
+    from fdd_ftc.estimation.linalg import is_positive_definite, is_positive_definite_reference
+
+    rng = np.random.default_rng(0)
+    seen = set()
+    for k in (3, 6, 18):
+        for trial in range(60):
+            L = rng.normal(size=(9, k, k))
+            A = L @ L.transpose(0, 2, 1)
+            if trial % 2:
+                A[:, 0, 0] -= rng.uniform(0, 1.5, 9) * A[:, 0, 0]  # some indefinite
+            if trial % 5 == 0:
+                A[1] = np.nan
+            if trial % 7 == 0:
+                v = rng.normal(size=(9, k, 1))
+                A = v @ v.transpose(0, 2, 1) + 1e-20 * np.eye(k)  # rank one + round-off
+            for tol in (0.0, 1e-12):
+                got = is_positive_definite(A, tol)
+                np.testing.assert_array_equal(got, is_positive_definite_reference(A, tol))
+                seen.update(got.tolist())
+    assert seen == {True, False}
