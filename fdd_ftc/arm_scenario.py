@@ -77,7 +77,7 @@ def _per_joint(value, n: int, name: str, rule: str) -> tuple[float, ...]:
 class ArmScenario:
     """Everything a closed-loop run of an n-joint arm needs besides the blocks (module docstring)."""
 
-    robot: str | None = "ur5"
+    robot: str | None = None  # an example-robot-data name; "ur5" when neither robot, urdf nor arm_model is given
     urdf: str | None = None
     name: str = "arm"
     horizon: float = 4.0
@@ -94,12 +94,12 @@ class ArmScenario:
 
     def __post_init__(self) -> None:
         put = lambda k, v: object.__setattr__(self, k, v)
-        if self.arm_model is not None:
+        if self.arm_model is not None:  # given directly, or loaded before (a copy made by with_)
             if not isinstance(self.arm_model, ArmModel):
                 raise ConfigError("arm_model", self.arm_model, "must be a fdd_ftc.arm.ArmModel")
-            put("robot", None)
-            put("urdf", None)
         else:
+            if self.robot is None and self.urdf is None:
+                put("robot", "ur5")
             put("arm_model", load_arm(self.robot, None if self.urdf is None else str(self.urdf)))
         n = self.n
         put("name", validate.text(self.name, "name"))
