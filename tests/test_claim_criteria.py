@@ -8,6 +8,7 @@ REPRODUCED, and a diverged (NaN) measurement NOT JUDGED — never a pass. The ev
 """
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -55,7 +56,30 @@ CRITERIA = {
     "e6-it2fsbo-competitive": "all(rank_it2fsbo <= median_baseline)",
     "e7-it2fsbo-beats-sbo": "all(wins > half) and all(p < 0.05)",
     "e7-tuning-improves": "all(it2fsbo_best < default) and all(sbo_best < default)",
+    # E8 (the UR5): E1/E3/E4/E5's criteria on 6 joints (12 states), and their conjunction
+    "e8-estimation": " and ".join(f"(all(wins{j} == n) and all(aekf{j} < ekf{j}))" for j in range(12)),
+    "e8-fdd": "all(detected == 1) and all(isolated == 1)",
+    "e8-fdd-adaptive": "all(a_aekf < aekf)",
+    "e8-ntsc-vs-smc": "all(ntsc <= smc) and all(ntsc_tv <= 1.5) and all(smc_tv >= 5)",
+    "e8-no-ftc-degrades": "all(pre < 0.05) and any(ratio > 2)",
+    "e8-ftc-keeps-tracking": "all(ratio <= 2) and all(faulty < 0.05)",
+    "e8-close-to-ideal": "all(ratio <= 1.5) and all(faulty < 0.05)",
 }
+E8_PARTS = ("e8-estimation", "e8-fdd", "e8-fdd-adaptive", "e8-ntsc-vs-smc", "e8-no-ftc-degrades", "e8-ftc-keeps-tracking",
+            "e8-close-to-ideal")
+
+
+def _prefix_names(expr: str, prefix: str) -> str:
+    """``expr`` with every measurement name prefixed (numbers kept): the conjunction claim's names."""
+    def one(m):
+        right = m[4] if re.fullmatch(r"[-+0-9.e]+|inf", m[4]) else prefix + m[4]
+        return f"{m[1]}({prefix}{m[2]} {m[3]} {right})"
+    return re.sub(r"(all|any)\((\S+) (<=|>=|==|!=|<|>) ([^)]+)\)", one, expr)
+
+
+CRITERIA["e8-generalises"] = " and ".join(
+    (f"({_prefix_names(CRITERIA[c], c + ':')})" if " and " in CRITERIA[c] or " or " in CRITERIA[c] else _prefix_names(CRITERIA[c], c + ":"))
+    for c in E8_PARTS)
 
 # -- hand-made measurements: (passing, failing, diverged); each a dict of overrides -----------------------------
 
@@ -129,6 +153,31 @@ CASES = {
 }
 
 
+def _e8_estimation(n=2):
+    good = {"n": n, **{f"wins{j}": n for j in range(12)}, **{f"ekf{j}": 0.2 for j in range(12)}, **{f"aekf{j}": 0.1 for j in range(12)}}
+    return good, {**good, "wins11": n - 1}, {**good, "aekf3": nan}
+
+
+CASES.update({
+    "e8-estimation": _e8_estimation(),
+    "e8-fdd": ({"detected": [1, 1, 1, 1], "isolated": [1, 1, 1, 1]}, {"detected": [1, 1, 1, 1], "isolated": [1, 1, 1, 0]},
+               {"detected": [1, nan, 1, 1], "isolated": [1, 1, 1, 1]}),
+    "e8-fdd-adaptive": ({"a_aekf": [0.1, 0.2], "aekf": [0.2, 0.21]}, {"a_aekf": [0.1, 0.21], "aekf": [0.2, 0.21]},
+                        {"a_aekf": [nan, 0.1], "aekf": [0.2, 0.2]}),
+    "e8-ntsc-vs-smc": ({"ntsc": [1e-3, 2e-3], "smc": [1e-3, 3e-3], "ntsc_tv": 1.5, "smc_tv": 5.0},
+                       {"ntsc": [1e-3, 2e-3], "smc": [1e-3, 3e-3], "ntsc_tv": 1.51, "smc_tv": 5.0},
+                       {"ntsc": [1e-3, nan], "smc": [1e-3, 3e-3], "ntsc_tv": 1.0, "smc_tv": 5.0}),
+    "e8-no-ftc-degrades": ({"pre": 0.01, "ratio": [1.0, 2.01]}, {"pre": 0.01, "ratio": [1.0, 2.0]}, {"pre": nan, "ratio": [1.0, 3.0]}),
+    "e8-ftc-keeps-tracking": ({"ratio": [1.0, 2.0], "faulty": 0.01}, {"ratio": [1.0, 2.01], "faulty": 0.01},
+                              {"ratio": [1.0, nan], "faulty": 0.01}),
+    "e8-close-to-ideal": ({"ratio": [1.5, 1.0], "faulty": 0.01}, {"ratio": [1.51, 1.0], "faulty": 0.01},
+                          {"ratio": [nan, 1.0], "faulty": 0.01}),
+})
+_all_pass = {f"{c}:{k}": v for c in E8_PARTS for k, v in CASES[c][0].items()}
+CASES["e8-generalises"] = (_all_pass, {**_all_pass, "e8-fdd-adaptive:a_aekf": [0.3, 0.2]},  # one part fails
+                           {**_all_pass, "e8-fdd:isolated": [1, 1, nan, 1]})
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory, fdd_ftc_cli):
     out = tmp_path_factory.mktemp("quick_all")
@@ -192,6 +241,10 @@ def test_the_measurements_behind_a_verdict_are_the_tables_numbers(quick_run):
         np.testing.assert_allclose(claims["e3-roc-auc"].measurements[f"{f}_auc"].array, rows["AUC"], rtol=1e-9)
         np.testing.assert_allclose(claims["e3-roc-faster-1pct"].measurements[f"{f}_th"].array, rows["threshold"], rtol=1e-9)
         np.testing.assert_allclose(claims["e3-roc-faster-1pct"].measurements[f"{f}_tpr"].array, rows["TPR"], rtol=1e-9)
+    t8 = _table(out, "e8_control")
+    for c in ("smc", "ntsc"):
+        rows = t8[(t8.controller == c) & (t8.quantity == "RMSE after start-up [rad]")].sort_values("joint")
+        np.testing.assert_allclose(claims["e8-ntsc-vs-smc"].measurements[c].array, rows["mean"], rtol=1e-9)
     t5 = _table(out, "table5_rmse_constant_noise")
     for f, key in (("ekf", "ekf_dtheta1"), ("a_ekf", "a_ekf_dtheta1")):
         row = t5[(t5.window == "whole horizon") & (t5.state == "θ̇1") & (t5["filter"] == f)]
