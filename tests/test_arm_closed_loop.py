@@ -96,6 +96,12 @@ def test_ideal_fault_knowledge_on_n_joints(ur5):
     expect = nominal.copy()
     expect[:, 1] /= 0.5  # Eq. 29: u_i / (1 − ρ_i) on the faulty actuator only
     np.testing.assert_allclose(out.u, expect, rtol=1e-14)
+    from fdd_ftc.control.ftc import make_controller
+
+    built = make_controller("ntsc_ftc", arm=ur5)
+    built.reset(2)
+    np.testing.assert_array_equal(built(0.0, x, sc.reference.sample(0.0), np.full((2, 6), 0.5), np.ones((2, 6), bool)).u,
+                                  nominal / 0.5)
 
 
 def test_ur5_batch_equals_each_seed_alone(ur5):

@@ -109,14 +109,16 @@ def make_controller(
     ntsc: NTSCGains | None = None,
     smc: SMCGains | None = None,
     rho_max: float = RHO_MAX_DEFAULT,
+    arm=None,
 ):
-    """Build a controller by its SPEC §6 name: ``smc``, ``ntsc``, ``smc_ftc`` or ``ntsc_ftc``."""
+    """Build a controller by its SPEC §6 name: ``smc``, ``ntsc``, ``smc_ftc`` or ``ntsc_ftc``; ``arm``: any
+    n-joint `fdd_ftc.arm.ArmModel` (None: the analytic arm of ``params``)."""
     params = params or ArmParams()
     if name not in CONTROLLER_NAMES:
         raise ConfigError("controller", name, f"must be one of {CONTROLLER_NAMES}")
     base = (
-        NTSC(params, ntsc or NTSCGains())
+        NTSC(params, ntsc or NTSCGains(), arm=arm)
         if name.startswith("ntsc")
-        else SMC(params, smc or SMCGains())
+        else SMC(params, smc or SMCGains(), arm=arm)
     )
     return FaultTolerant(base, rho_max) if name.endswith("_ftc") else base
