@@ -150,6 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "tunes in this invocation (run first when not asked for)")
     r.add_argument("--log-seeds", type=_positive_int, default=1, metavar="N",
                    help="record the first N Monte Carlo runs in the .rrd files (run k > 0 under seeds/seed<s>/; default 1)")
+    r.add_argument("--contender", action="append", default=[], metavar="NAME|MODULE:FACTORY",
+                   help="run a method beside the paper's (repeatable): a shipped one (ukf, cmaes) or module:factory; "
+                        "installed fdd_ftc.contenders entry points always run (fdd_ftc.contenders)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
     s = sub.add_parser("simulate", help="simulate a scenario file (computed torque on the true state) to an .rrd")
@@ -303,10 +306,12 @@ def _cmd_reproduce(args) -> int:
     if args.seeds is not None:  # refused before any work when even the smallest run of every seed cannot fit
         require_memory(args.seeds * (BYTES_PER_SEED + MIN_RUN_SAMPLES * MIN_BYTES_PER_RUN_STEP), "--seeds", args.seeds,
                        f"{args.seeds} runs of at least {MIN_RUN_SAMPLES} samples each", hint="use fewer seeds")
+    from .contenders.registry import collect
+
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,
-        scheduler=args.scheduler,
+        scheduler=args.scheduler, contenders=collect(args.contender),
     )
     if "all" in args.experiment and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one

@@ -31,6 +31,7 @@ from .common import (
     noise_table, rmse_claims,
 )
 from .registry import ExperimentResult, RunContext, experiment
+from ..contenders.estimators import estimator_runs, log_contenders, rmse_findings, usable, with_status_rows
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
 TRUE_Q, TRUE_R = 1e-4, 1e-5  # SPEC §5, E1
@@ -70,18 +71,25 @@ def run(ctx: RunContext) -> ExperimentResult:
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
     check = "" if ctx.study else filterpy_check(sc, sim, results["ekf"], t)  # a cross-check, not a claim
     gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
+    # contenders (issue 16): the same recorded runs and assumptions; extra rows, never in the paper's claims
+    cruns = estimator_runs(ctx, "e1", sim, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0))
+    extra = usable(cruns)
     table, comparisons = rmse_table(
         "table5_rmse_constant_noise",
         "Table 5: RMSE of the state estimates under constant noise statistics (EKF vs A-EKF)",
-        t, sim.x, {f: r.states for f, r in results.items()}, windows, baseline="ekf", candidate="a_ekf",
+        t, sim.x, {**{f: r.states for f, r in results.items()}, **{n: r.states for n, r in extra.items()}}, windows,
+        baseline="ekf", candidate="a_ekf",
         notes=(f"True Q = {TRUE_Q:g} I2 (velocities), R = {TRUE_R:g} I2 per sample; assumed Q̂0 = {ASSUMED:g} I4, "
                f"R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; horizon {sc.horizon:g} s, Te = {sc.Te:g} s, "
                f"{len(seeds)} seeds (seed0 = seed {seeds[0]}). Computed-torque tracking on the true state (D23); "
                f"the filters read the saturated torque and the encoder measurements. " + check + EKF_SCALE_NOTE
                + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
-        diverged=gone,
+        diverged={**gone, **{n: r.diverged_at for n, r in extra.items()}},
     )
+    table = with_status_rows(table, cruns)
     claims = rmse_claims("e1", "Table 5", comparisons, windows)
+    findings = rmse_findings("e1", {w: c.id for w, c in zip(windows, claims)}, t, sim.x, windows,
+                             {f: r.states for f, r in results.items()}, cruns)
 
     tables = [table, noise_table(results["a_ekf"], "e1", TRUE_Q, TRUE_R)]
     if not (ctx.quick or ctx.study):  # sensitivity to the reading of Algorithm 2 / Eq. 15, and the EKF with the true noise
@@ -95,9 +103,12 @@ def run(ctx: RunContext) -> ExperimentResult:
     stride = stride_for(t.size)
     with Recording(path, "e1", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
+        log_contenders(rec, t, sim.x, cruns, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
         log_error_bands(rec, t, sim.x, results, stride=stride)
-        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
-        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS), bands_grid(FILTERS), noise_grid("a_ekf")), collapse_panels=True))
+        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
+                                                                  log_contenders(view, t, sim.x, cruns, run=k, stride=stride)))
+        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS + tuple(extra)), bands_grid(FILTERS), noise_grid("a_ekf")),
+                                    collapse_panels=True))
     figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, results)}
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

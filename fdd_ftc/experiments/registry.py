@@ -46,6 +46,8 @@ class RunContext:
     produced: dict = field(default_factory=dict, compare=False, repr=False)  # what earlier experiments of this
     # invocation hand on (E7's tuned gains); never read back from files an earlier run left in out_dir
     scheduler: str | None = None  # --scheduler: where the maps run (fdd_ftc.parallel.scheduler); never changes results
+    # methods run beside the paper's (issue 16, `fdd_ftc.contenders`); None: every installed or registered one
+    contenders: tuple | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -59,6 +61,11 @@ class RunContext:
         if isinstance(self.log_seeds, bool) or not isinstance(self.log_seeds, int) or self.log_seeds < 1:
             raise ConfigError("log_seeds", self.log_seeds, "must be an integer >= 1 (the number of runs to record)")
         parse_scheduler(self.scheduler)  # a clear error for a malformed scheduler, before anything runs
+        from ..contenders.registry import collect
+        from ..contenders.protocols import check_contender
+
+        cs = collect() if self.contenders is None else tuple(check_contender(c) for c in self.contenders)
+        object.__setattr__(self, "contenders", cs)
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.gains is not None:
             object.__setattr__(self, "gains", Path(self.gains))
@@ -103,6 +110,8 @@ class ExperimentResult:
     # {file stem: matplotlib Figure} (`fdd_ftc.figures`); the runner writes each as <out>/figures/<stem>.png, the
     # stem starting with the experiment id so the report page (`fdd_ftc.report_page`) files it under its experiment
     figures: dict = field(default_factory=dict)
+    # `fdd_ftc.contenders.report.Finding`s: per paper claim, how each contender compares (empty without contenders)
+    contenders: list = field(default_factory=list)
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,12 @@ def run_experiment(eid: str, ctx: RunContext) -> tuple[ExperimentResult, list[Pa
     if result.claims:
         written += write_claims(eid, result.claims, ctx.out_dir, prov, known={e.id for e in all_experiments()})
     written += write_figures(result.figures, ctx.out_dir)
+    if ctx.contenders or result.contenders or (ctx.out_dir / "contenders" / f"{eid}.json").exists():
+        from dataclasses import asdict
+
+        from ..contenders.report import store
+
+        written += store(ctx.out_dir, eid, result.contenders, asdict(prov))  # tables/contenders.md (issue 16)
     return result, written + list(result.recordings), elapsed
 
 
