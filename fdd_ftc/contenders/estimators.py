@@ -14,7 +14,7 @@ from ..reports import Table
 from .outcome import EstimatorRun, run_estimator
 from .protocols import EstimationProblem
 from .registry import of_kind
-from .report import Finding, friedman_text, fmt, paired_verdict, status_findings
+from .report import Finding, finite_mean, friedman_text, fmt, paired_verdict, status_findings
 
 
 def estimator_runs(ctx, experiment: str, sim, scenario, *, Q0, R0, P0=1.0, fault: bool = False) -> dict[str, EstimatorRun]:
@@ -60,7 +60,7 @@ def rmse_findings(experiment: str, claim_of_window: dict, t, x_true, windows: di
                 for f in paper:
                     test, verdict = paired_verdict(values[name][:, j], values[f][:, j])
                     out.append(Finding(experiment, claim_of_window[w], name, f, f"RMSE {STATE_LABELS[s]}, {w}",
-                                       fmt(np.nanmean(values[name][:, j])), fmt(np.nanmean(values[f][:, j])), test, verdict))
+                                       fmt(finite_mean(values[name][:, j])), fmt(finite_mean(values[f][:, j])), test, verdict))
                 out.append(Finding(experiment, claim_of_window[w], name, ", ".join(paper), f"RMSE {STATE_LABELS[s]}, {w}",
                                    "-", "-", friedman_text({f: v[:, j] for f, v in values.items()}), "ranks"))
         if np.isfinite(r.diverged_at).any():

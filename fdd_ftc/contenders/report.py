@@ -45,6 +45,13 @@ def fmt(v) -> str:
     return "nan" if not np.isfinite(v) else f"{v:.4g}"
 
 
+def finite_mean(v) -> float:
+    """Mean over the finite values (the runs that did not diverge); NaN when there is none."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
 def paired_verdict(contender: np.ndarray, paper: np.ndarray, *, lower_is_better: bool = True) -> tuple[str, str]:
     """``(test text, verdict)`` of the contender against the paper's method on paired samples (seeds).
 

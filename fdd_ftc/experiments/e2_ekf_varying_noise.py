@@ -41,6 +41,7 @@ from .common import (
     noise_table, rmse_claims,
 )
 from .registry import ExperimentResult, RunContext, experiment
+from ..contenders.estimators import estimator_runs, log_contenders, rmse_findings, usable, with_status_rows
 
 PROFILES = {"quick": dict(horizon=10.0, seeds=3), "paper": dict(horizon=20.0, seeds=30)}
 LOW, HIGH = 1e-6, 1e-3  # SPEC §5, E2
@@ -124,9 +125,13 @@ def run(ctx: RunContext) -> ExperimentResult:
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
     sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
     t = sim.t
-    estimates = {f: r.states for f, r in results.items()}
+    # contenders (issue 16): the same recorded runs and assumptions; extra rows, never in the paper's claims
+    cruns = estimator_runs(ctx, "e2", sim, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0))
+    extra = usable(cruns)
+    paper = {f: r.states for f, r in results.items()}
+    estimates = {**paper, **{n: r.states for n, r in extra.items()}}
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
-    gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
+    gone = {**{f: diverged_at(t, r.x_hat) for f, r in results.items()}, **{n: r.diverged_at for n, r in extra.items()}}
     table6, comparisons = rmse_table(
         "table6_rmse_varying_noise",
         "Table 6: RMSE of the state estimates under time-varying noise statistics (EKF vs A-EKF)",
@@ -137,8 +142,13 @@ def run(ctx: RunContext) -> ExperimentResult:
                + "".join(f" {divergence_text(f, d)}." for f, d in gone.items() if divergence_text(f, d))),
         diverged=gone,
     )
+    table6 = with_status_rows(table6, cruns)
     phases, nrmse = phase_table(t, sim.x, estimates, gone)
+    phases = with_status_rows(phases, cruns)
     claims = rmse_claims("e2", "Table 6", comparisons, windows) + phase_claims(nrmse)
+    findings = rmse_findings("e2", {w: c.id for w, c in zip(windows, claims)}, t, sim.x, windows, paper, cruns)
+    findings += rmse_findings("e2", {w: "e2-ekf-diverges-a-ekf-tracks" for w in phase_windows(t)}, t, sim.x,
+                              phase_windows(t), paper, {n: r for n, r in cruns.items() if r.ok})
 
     tables = [table6, phases, noise_table(results["a_ekf"], "e2", np.nan, np.nan)]
     if not (ctx.quick or ctx.study):
@@ -150,15 +160,17 @@ def run(ctx: RunContext) -> ExperimentResult:
     stride = stride_for(t.size)
     with Recording(path, "e2", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
+        log_contenders(rec, t, sim.x, cruns, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
         changes = [c for c in (CHANGE_ON, CHANGE_OFF) if c <= t[-1]]
         rec.text_events("events", changes, [f"true noise Q = R -> {HIGH:g} I2", f"true noise Q = R -> {LOW:g} I2"][: len(changes)],
                         level="WARN")
         log_error_bands(rec, t, sim.x, results, stride=stride)
-        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride))
-        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS, name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS),
+        log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
+                                                                  log_contenders(view, t, sim.x, cruns, run=k, stride=stride)))
+        rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS + tuple(extra), name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS),
                                              noise_grid("a_ekf")),
                                     collapse_panels=True))
     high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
     figures = {} if ctx.study else {"e2_fig5_states": state_estimates(sim, results, shaded=high)}
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

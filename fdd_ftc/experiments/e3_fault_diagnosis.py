@@ -47,6 +47,8 @@ from .common import calibrated_thresholds, log_more_runs, usable_thresholds
 from .registry import ExperimentResult, RunContext, experiment
 from ..estimation.roc import roc_figure
 from .roc_report import roc_claims, roc_results, roc_table
+from ..contenders.estimators import estimator_runs, log_contenders, usable, with_status_rows
+from ..contenders.report import Finding, finite_mean, fmt as ffmt, paired_verdict, status_findings
 
 PROFILES = {
     "quick": dict(horizon=12.0, seeds=3),  # calibration runs: common.CALIBRATION_PROFILES
@@ -280,6 +282,43 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Tabs(fig6, noise, states), collapse_panels=True)
 
 
+def contender_findings(t, sim, cruns, all_metrics, rocs, crocs, events, thresholds: str, Te: float) -> list[Finding]:
+    """Issue 16: per E3 claim, each contender's fault diagnosis against the paper's filters on the same runs.
+
+    e3-a-aekf-identifies: the claim's identification criterion applied to the contender at the paper thresholds
+    (the claims' reading of the thresholds; contenders are not calibrated, D12 needs extra fault-free runs);
+    ρ̂ RMSE on the steady windows per actuator, paired over seeds with each paper filter; e3-roc-*: the equal-FAR
+    claims with the contender as the candidate against the A-AEKF (AUC with its paired bootstrap interval)."""
+    out = []
+    for name, r in cruns.items():
+        if not r.ok:
+            out += status_findings("e3", "e3-a-aekf-identifies", {name: r.status})
+            continue
+        if r.rho_hat is None:
+            out += status_findings("e3", "e3-a-aekf-identifies", {name: "no fault estimate (returns 4 columns): not judged"})
+            continue
+        m = all_metrics[(name, "paper")]
+        ms, crit, ev = identification(name, name, m, events)
+        verdict = judge(crit, ms)
+        paper_ms, paper_crit, _ = identification("a_aekf", "A-AEKF", all_metrics[("a_aekf", "paper")], events)
+        out.append(Finding("e3", "e3-a-aekf-identifies", name, "a_aekf", "identifies time, size and location of both faults "
+                           "(paper Th)", verdict, judge(paper_crit, paper_ms), "E3 criterion (MAX_DELAY, size error < Th, false "
+                           f"share < {MAX_FALSE_SHARE:g})", "identifies" if verdict == REPRODUCED else "does not identify"))
+        for f in FILTERS:
+            for i in range(2):
+                test, v = paired_verdict(m["rho_rmse"][:, i], all_metrics[(f, "paper")]["rho_rmse"][:, i])
+                out.append(Finding("e3", "e3-aekf-fails", name, f, f"ρ̂{i + 1} RMSE on steady windows",
+                                   ffmt(finite_mean(m["rho_rmse"][:, i])),
+                                   ffmt(finite_mean(all_metrics[(f, "paper")]["rho_rmse"][:, i])), test, v))
+        for c in roc_claims("e3", {**rocs, **crocs}, events, candidate=name, baseline="a_aekf", Te=Te):
+            out.append(Finding("e3", c.id, name, "a_aekf", "the claim with the contender as candidate against the A-AEKF",
+                               c.verdict, "-", c.evidence if len(c.evidence) <= 300 else c.evidence[:299] + "…",
+                               "better" if c.reproduced else "not better"))
+        if np.isfinite(r.diverged_at).any():
+            out += status_findings("e3", "e3-a-aekf-identifies", {name: r.status})
+    return out
+
+
 @experiment("e3", title="fault diagnosis: AEKF vs A-AEKF", reproduces="Table 7, Fig. 6")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -290,6 +329,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     t = sim.t
 
     calibrations = calibrated_thresholds(ctx, sc, FILTERS, **settings)  # D12, on fault-free runs
+    # contenders (issue 16): the same recorded runs and assumptions (augmented model); judged at the paper thresholds
+    cruns = estimator_runs(ctx, "e3", sim, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0), fault=True)
+    faulty = {n: r for n, r in usable(cruns).items() if r.rho_hat is not None}
 
     events = events_from_scenario(sc)
     all_metrics = {}
@@ -305,11 +347,17 @@ def run(ctx: RunContext) -> ExperimentResult:
     rocs = roc_results(t, {f: res.rho_hat for f, res in results.items()}, sim.rho, events, seed=ctx.base_seed,
                        fixed={f: {"paper Th": PAPER_THRESHOLDS, "calibrated Th": calibrations[f].thresholds} for f in results})
     claims += roc_claims("e3", rocs, events, Te=sc.Te)
+    for n, r in faulty.items():  # after the paper's claims: a contender's rows come last in every table
+        all_metrics[(n, "paper")] = evaluate(t, r.rho_hat, sim.rho, PAPER_THRESHOLDS, events)
+    crocs = roc_results(t, {n: r.rho_hat for n, r in faulty.items()}, sim.rho, events, seed=ctx.base_seed,
+                        fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in faulty})
+    findings = contender_findings(t, sim, cruns, all_metrics, rocs, crocs, events, "paper", sc.Te)
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)
     with Recording(path, "e3", seed=seeds[0], properties=ctx.recording_properties) as rec:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
+        log_contenders(rec, t, sim.x, cruns, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
         log_fdd_events(rec, t, results, all_metrics, events, stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (
@@ -317,11 +365,13 @@ def run(ctx: RunContext) -> ExperimentResult:
             [view.series(f"fdd/{f}", t[::stride], r.rho_hat[k, ::stride], ("rho1", "rho2")) for f, r in results.items()]))
         rec.blueprint(blueprint())
     tables = [table7(sc), metrics_table(all_metrics, events), summary_table(all_metrics, calibrations),
-              roc_table("e3_fdd_roc", "E3: fault diagnosis without a chosen threshold (ROC of |ρ̂i|, AEKF vs A-AEKF)", rocs, events)]
+              roc_table("e3_fdd_roc", "E3: fault diagnosis without a chosen threshold (ROC of |ρ̂i|, AEKF vs A-AEKF)",
+                        {**rocs, **crocs}, events)]
+    tables[1:] = [with_status_rows(tb, cruns, col) for tb, col in zip(tables[1:], ("filter", "filter", "estimator"))]
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
         t, sim.rho, {f: r.rho_hat for f, r in results.items()}, PAPER_THRESHOLDS,
         {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0]),
         "e3_fdd_roc": roc_figure(rocs)}
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures)
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

@@ -29,6 +29,7 @@ from ..recording import Recording
 from ..claims import Claim, Compare, Measurement
 from ..reports import Table
 from .registry import ExperimentResult, RunContext, experiment
+from ..contenders.registry import of_kind
 
 REFERENCE = "it2fsbo"
 ALPHA_TEST = 0.05  # significance level of the rank-sum tests
@@ -221,6 +222,88 @@ def _blueprint(functions, methods) -> rrb.Blueprint:
                          collapse_panels=True)
 
 
+# -- contenders (issue 16): same functions, dimension, budget, population and seeds; extra rows, never in the claims
+
+
+def run_contender_task(task: Task, contender) -> tuple[Task, float, np.ndarray, float, str | None]:
+    """One contender run of ``task`` (its ``method`` the contender's name) with the task's seeds, or its error."""
+    from ..contenders.optimisers import run_optimiser
+
+    f = FUNCTIONS[task.function]
+    opt_seed, noise_seed = run_seeds(task.seed, task.function)
+    res, error, seconds = run_optimiser(contender, f.objective(np.random.default_rng(noise_seed)), f.bounds(task.dim),
+                                        budget=task.budget, pop_size=task.pop_size, seed=opt_seed)
+    if res is None:
+        return task, np.nan, np.array([np.nan]), seconds, error
+    return task, res.fun, res.history.best, seconds, None
+
+
+def _run_one_contender(item):
+    task, contender = item
+    return run_contender_task(task, contender)
+
+
+def contender_results(ctx: RunContext, functions, prof: Profile, seeds, runs: int) -> dict:
+    """``{name: [(task, final, history, seconds, error)]}`` for every optimiser contender (none in a readings study)."""
+    contenders = [] if ctx.study else of_kind(ctx.contenders, "optimiser")
+    items = [(Task(fn, c.name, r, seeds[r], prof.dim, prof.budget, prof.pop_size), c)
+             for c in contenders for fn in functions for r in range(runs)]
+    done = list(ctx.progress_bar(map_items(_run_one_contender, items, ctx.jobs), total=len(items), desc="e6 contenders", unit="run"))
+    return {c.name: [d for d in done if d[0].method == c.name] for c in contenders}
+
+
+def contender_tables(t3: pd.DataFrame, ranks: pd.DataFrame, finals: pd.DataFrame, cres: dict, functions, methods):
+    """Table 3 and its rank table with the contenders' rows appended (computed among the paper's algorithms and all
+    contenders; the paper's rows keep their values among the paper's algorithms), and the contenders' errors."""
+    ok = {n: rs for n, rs in cres.items() if not any(r[4] for r in rs)}
+    errors = {n: next(r[4] for r in rs if r[4]) for n, rs in cres.items() if n not in ok}
+    if ok:
+        more = pd.DataFrame([{"function": t.function, "method": t.method, "run": t.run, "final": v}
+                             for rs in ok.values() for t, v, _, _, _ in rs])
+        every = list(methods) + list(ok)
+        t3_all = summary_table(pd.concat([finals, more], ignore_index=True), functions, every)
+        t3 = pd.concat([t3, t3_all[t3_all.algorithm.isin(list(ok))]], ignore_index=True)
+        ranks = pd.concat([ranks, rank_table(t3_all, every).query("algorithm in @ok")], ignore_index=True)
+    if errors:
+        t3 = pd.concat([t3, pd.DataFrame([{"function": "-", "algorithm": n, "contender status": e} for n, e in errors.items()])],
+                       ignore_index=True)
+    if cres:
+        t3["contender status"] = [("ran" if a in ok else errors.get(a, "")) if a in cres else "" for a in t3.algorithm]
+    return t3, ranks, ok, errors
+
+
+def e6_contender_findings(finals: pd.DataFrame, ok: dict, errors: dict, functions, methods) -> list:
+    """Per function, each contender's final best values against IT2FSBO's (Mann-Whitney, as Table 3), and the
+    Friedman mean ranks of the means over the functions with every paper algorithm."""
+    from ..contenders.report import Finding, fmt, friedman_text, status_findings
+    from .. import stats
+
+    out = []
+    for name, rs in ok.items():
+        means = {m: [] for m in [*methods, name]}
+        better = worse = 0
+        for fn in functions:
+            ref = finals.loc[(finals.function == fn) & (finals.method == REFERENCE), "final"].to_numpy()
+            v = np.array([val for t, val, _, _, _ in rs if t.function == fn])
+            r = stats.mann_whitney(v, ref) if np.ptp(np.concatenate([v, ref])) > 0 else None
+            p = np.nan if r is None else r.pvalue
+            verdict = "no significant difference"
+            if np.isfinite(p) and p < ALPHA_TEST:
+                verdict = "better" if np.mean(v) < np.mean(ref) else "worse"
+                better, worse = better + (verdict == "better"), worse + (verdict == "worse")
+            out.append(Finding("e6", "e6-it2fsbo-beats-sbo", name, REFERENCE, f"final best on {fn} ({v.size} runs)", fmt(np.mean(v)),
+                               fmt(np.mean(ref)), f"Mann-Whitney U (rank-sum), two-sided p = {fmt(p)}", verdict))
+            for m in methods:
+                means[m].append(finals.loc[(finals.function == fn) & (finals.method == m), "final"].mean())
+            means[name].append(np.mean(v))
+        out.append(Finding("e6", "e6-it2fsbo-beats-sbo", name, REFERENCE, f"functions where the contender is better / worse "
+                           f"(p < {ALPHA_TEST})", f"{better} / {worse}", f"of {len(functions)}", "count", "summary"))
+        out.append(Finding("e6", "e6-it2fsbo-competitive", name, ", ".join(methods), "mean of the final best per function", "-", "-",
+                           friedman_text(means), "ranks"))
+    out += status_findings("e6", "e6-it2fsbo-beats-sbo", errors)
+    return out
+
+
 @experiment("e6", title="benchmark functions: SBO vs IT2FSBO vs GA/PSO/DE", reproduces="Tables 2-3")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -238,6 +321,14 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     t3 = summary_table(finals, functions, methods)
     ranks = rank_table(t3, methods)
+    claims_ = claims(t3, ranks, len(functions))  # the paper's algorithms only: contenders never enter a claim
+    cres = contender_results(ctx, functions, prof, seeds, max(runs.values()))
+    findings, shown = [], methods  # shown: the recording's and figure's algorithms
+    if cres:
+        t3, ranks, ok, errors = contender_tables(t3, ranks, finals, cres, functions, methods)
+        findings = e6_contender_findings(finals, ok, errors, functions, methods)
+        results = results + [r[:4] for rs in ok.values() for r in rs]
+        shown = tuple(methods) + tuple(ok)
     library = ctx.reading.overrides("baselines").get("library")  # None: each method's default library
     versions = "; ".join(f"{m} = {implementation(m, library if m in LIBRARY_METHODS else None)}" for m in methods)
     settings = (
@@ -254,6 +345,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         f"population has one cost, e.g. on F6). "
         + ("" if ctx.seeds is None else f"Runs set by --seeds {ctx.seeds} for every algorithm.")
     )
+    if cres:
+        notes += (f" Contender rows (issue 16: {', '.join(cres)}): the same functions, budget (the same counter), population "
+                  f"and seeds; their p and rank are among the paper's algorithms and the contenders, the paper's rows' among "
+                  f"the paper's algorithms only.")
     tables = [
         Table("table2_benchmark_functions", "Table 2: benchmark functions (Yao, Liu & Lin 1999; SPEC D19)",
               table2(prof.dim), notes=f"Dimension {prof.dim} in the {ctx.profile} profile; F7's noise is one "
@@ -262,10 +357,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         Table("table3_friedman_ranks", "Table 3 (summary): mean Friedman rank and rank-sum wins/losses of IT2FSBO",
               ranks, notes=f"{settings} Significance level {ALPHA_TEST}."),
     ]
-    _record(ctx, results, functions, methods, prof)
+    _record(ctx, results, functions, shown, prof)
     from ..figures import benchmark_convergence
 
-    curves = {(fn, m): [h for t, _, h, _ in results if t.function == fn and t.method == m] for fn in functions for m in methods}
+    curves = {(fn, m): [h for t, _, h, _ in results if t.function == fn and t.method == m] for fn in functions for m in shown}
     figures = {} if ctx.study else {"e6_table3_convergence": benchmark_convergence(curves, {fn: FUNCTIONS[fn].f_min(prof.dim) for fn in functions})}
-    return ExperimentResult(tables=tables, claims=claims(t3, ranks, len(functions)),
-                            recordings=[ctx.rrd_path("e6")], seeds=seeds, figures=figures)
+    return ExperimentResult(tables=tables, claims=claims_, recordings=[ctx.rrd_path("e6")], seeds=seeds, figures=figures,
+                            contenders=findings)

@@ -32,6 +32,7 @@ from ..reports import Table, summarise
 from ..tuning import P_Q_PAIRS
 from .common import ALPHA, TUNING_METHODS as METHODS, TUNING_PROFILES as PROFILES, best_gains_payload, tuning_runs
 from .registry import ExperimentResult, RunContext, experiment
+from ..contenders.registry import of_kind
 
 
 def paired_test(ours: np.ndarray, theirs: np.ndarray) -> dict:
@@ -67,6 +68,49 @@ def e7_claims(cost: dict, default_cost: float, budget: int) -> list[Claim]:
     )]
 
 
+# -- contenders (issue 16): the same problem, bounds, budget, population and seeds; extra rows, never in the claims
+
+
+def _contender_run(item, *, problem, prof):
+    from ..contenders.optimisers import run_optimiser
+
+    contender, seed = item
+    return run_optimiser(contender, problem, problem.bounds, budget=prof["budget"], pop_size=prof["pop_size"], seed=seed)
+
+
+def contender_runs(ctx: RunContext, seeds, problem, prof) -> dict:
+    """``{name: [(OptimizeResult or None, error or None, seconds)]}`` per seed, for every optimiser contender."""
+    from functools import partial
+
+    from ..parallel import map_items
+
+    contenders = [] if ctx.study else of_kind(ctx.contenders, "optimiser")
+    items = [(c, seed) for c in contenders for seed in seeds]
+    done = list(map_items(partial(_contender_run, problem=problem, prof=prof), items, ctx.jobs))
+    return {c.name: [d for (cc, _), d in zip(items, done) if cc is c] for c in contenders}
+
+
+def e7_contender_findings(cost: dict, cres: dict) -> list:
+    """Each contender's final cost over the seeds against IT2FSBO's and SBO's (paired: the same seeds), and the
+    Friedman mean ranks over the seeds."""
+    from ..contenders.report import Finding, fmt, friedman_text, paired_verdict, status_findings
+
+    out = []
+    for name, rs in cres.items():
+        errors = [e for _, e, _ in rs if e]
+        if errors:
+            out += status_findings("e7", "e7-it2fsbo-beats-sbo", {name: errors[0]})
+            continue
+        c = np.array([r.fun for r, _, _ in rs])
+        for m in ("it2fsbo", "sbo"):
+            test, verdict = paired_verdict(c, cost[m])
+            out.append(Finding("e7", "e7-it2fsbo-beats-sbo", name, m, "final tuning cost", fmt(c.mean()), fmt(cost[m].mean()),
+                               test, verdict))
+        out.append(Finding("e7", "e7-it2fsbo-beats-sbo", name, ", ".join(METHODS), "final tuning cost", "-", "-",
+                           friedman_text({**{m: cost[m] for m in METHODS}, name: c}), "ranks"))
+    return out
+
+
 @experiment("e7", title="NTSC tuning: IT2FSBO vs SBO on the same budget", reproduces="Fig. 3 (Sec. II-D)",
             feeds=("e4", "e5"))
 def run(ctx: RunContext) -> ExperimentResult:
@@ -96,13 +140,31 @@ def run(ctx: RunContext) -> ExperimentResult:
                "p_j/q_j = the exponent pair of joint j. "
                f"SPEC §3 default gains (β = 5, μ = 0.05, p/q = 5/3) cost {default_cost:.4g}."),
     )
+    cres = contender_runs(ctx, seeds, problem, prof)
+    for name, rs in cres.items():
+        for seed, (res, error, _) in zip(seeds, rs):
+            if res is None:
+                rows.append({"optimiser": name, "seed": seed, "contender status": error})
+                continue
+            g = problem.decode(res.x)
+            rows.append({
+                "optimiser": name, "seed": seed, "cost": res.fun, "evaluations": res.nfev,
+                "beta1": g.beta[0, 0], "beta2": g.beta[0, 1], "mu1": g.mu[0, 0], "mu2": g.mu[0, 1],
+                "p1": int(g.p[0, 0]), "q1": int(g.q[0, 0]), "p2": int(g.p[0, 1]), "q2": int(g.q[0, 1]),
+                "contender status": "ran"})
+    if cres:
+        runs_table = Table(runs_table.name, runs_table.title, pd.DataFrame(rows), notes=runs_table.notes + (
+            f" Contender rows (issue 16: {', '.join(cres)}): the same problem, budget (the same counter), population and seeds."))
     cost = {m: np.array([r.fun for r in results[m]]) for m in METHODS}
+    ccost = {n: np.array([r.fun for r, _, _ in rs]) for n, rs in cres.items() if all(r is not None for r, _, _ in rs)}
     summary = pd.DataFrame([
         {"optimiser": m, **summarise(cost[m]), "best": cost[m].min(), "median": np.median(cost[m])}
         for m in METHODS
-    ] + [{"optimiser": "SPEC defaults (untuned)", **summarise([default_cost]), "best": default_cost, "median": default_cost}])
+    ] + [{"optimiser": "SPEC defaults (untuned)", **summarise([default_cost]), "best": default_cost, "median": default_cost}]
+      + [{"optimiser": n, **summarise(v), "best": v.min(), "median": np.median(v)} for n, v in ccost.items()])
     summary_table = Table("e7_tuning_cost", "E7: final tuning cost per optimiser (same budget)", summary)
     claims = e7_claims(cost, default_cost, prof["budget"])
+    findings = e7_contender_findings(cost, cres)
 
     # tuned gains for E4/E5: the best IT2FSBO run over all seeds, handed on in memory and written with its provenance
     tuned = best_gains_payload(ctx, seeds, problem, results)
@@ -119,8 +181,15 @@ def run(ctx: RunContext) -> ExperimentResult:
             rec.scalars(f"e7/{method}/median_best", iters, np.median(curves, axis=0), timeline="iteration")
             for seed, curve in zip(seeds, curves):
                 rec.scalars(f"e7/{method}/seed{seed}", iters, curve, timeline="iteration")
+        for name, rs in cres.items():
+            if name not in ccost:
+                continue
+            n_iter = min(len(r.history) for r, _, _ in rs)
+            curves = np.array([r.history.best[:n_iter] for r, _, _ in rs])
+            rec.scalars(f"e7/{name}/median_best", np.arange(n_iter), np.median(curves, axis=0), timeline="iteration")
         rec.blueprint(rrb.Blueprint(rrb.Horizontal(
-            rrb.TimeSeriesView(name="median best cost", contents=["/e7/sbo/median_best", "/e7/it2fsbo/median_best"]),
+            rrb.TimeSeriesView(name="median best cost", contents=["/e7/sbo/median_best", "/e7/it2fsbo/median_best",
+                                                                  *(f"/e7/{n}/median_best" for n in ccost)]),
             rrb.TimeSeriesView(name="every run", origin="/e7"),
         ), collapse_panels=True))
     gains_path = write_text_atomic(ctx.out_dir / "tuned_gains.json", json.dumps(tuned, indent=2, sort_keys=True) + "\n")
@@ -128,4 +197,4 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     figures = {} if ctx.study else {"e7_fig3_tuning_convergence": tuning_convergence(results, reference={"SPEC §3 default gains (untuned)": default_cost})}
     return ExperimentResult(tables=[runs_table, summary_table], claims=claims, recordings=[path, gains_path], seeds=seeds,
-                            figures=figures)
+                            figures=figures, contenders=findings)

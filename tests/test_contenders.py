@@ -1,0 +1,158 @@
+"""Issue 16: contenders enter E1 beside the paper's filters, broken ones are reported, not fatal; the registry."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fdd_ftc.contenders import EstimationProblem, check_contender, clear, collect, register, resolve
+from fdd_ftc.contenders.outcome import run_estimator
+from fdd_ftc.errors import ConfigError
+from fdd_ftc.estimation.run import run_filter
+from fdd_ftc.experiments import RunContext, run_experiment
+
+
+class MirrorEKF:
+    """The project's EKF re-run through the contender door: its rows must equal the EKF's (an identity)."""
+
+    name, kind = "mirror", "estimator"
+
+    def estimate(self, problem):
+        return run_filter("ekf", problem.u, problem.y, Te=problem.Te, t=problem.t, params=problem.params, Q0=problem.Q0,
+                          R0=problem.R0, P0=problem.P0).x_hat
+
+
+class Raises:
+    name, kind = "raises", "estimator"
+
+    def estimate(self, problem):
+        raise RuntimeError("deliberately broken")
+
+
+class WrongShape:
+    name, kind = "wrong_shape", "estimator"
+
+    def estimate(self, problem):
+        return np.zeros((problem.y.shape[0], 3))
+
+
+class DivergesHalfway:
+    name, kind = "diverges", "estimator"
+
+    def estimate(self, problem):
+        x = np.zeros(problem.y.shape[:2] + (4,))
+        x[:, problem.t >= 0.5] = np.inf
+        return x
+
+
+class SecondMirror(Raises):
+    name = "mirror"
+
+
+def _table(out, name):
+    return pd.read_csv(out / "tables" / f"{name}.csv", comment="#")
+
+
+@pytest.fixture(scope="module")
+def e1_runs(tmp_path_factory):
+    """Quick E1 on 2 seeds without contenders and with the four above (run once for the module)."""
+    plain, withc = tmp_path_factory.mktemp("plain"), tmp_path_factory.mktemp("with")
+    run_experiment("e1", RunContext(profile="quick", seeds=2, out_dir=plain, contenders=()))
+    res, _, _ = run_experiment("e1", RunContext(profile="quick", seeds=2, out_dir=withc,
+                                                contenders=(MirrorEKF(), Raises(), WrongShape(), DivergesHalfway())))
+    return plain, withc, res
+
+
+def test_paper_rows_and_claims_unchanged_by_contenders(e1_runs):
+    plain, withc, _ = e1_runs
+    a, b = _table(plain, "table5_rmse_constant_noise"), _table(withc, "table5_rmse_constant_noise")
+    paper = b[b["filter"].isin(["ekf", "a_ekf"])].reset_index(drop=True)[a.columns]
+    pd.testing.assert_frame_equal(a, paper, check_dtype=False)  # the error rows make "runs" a float column
+    ca = json.loads((plain / "claims" / "e1.json").read_text())["claims"]
+    cb = json.loads((withc / "claims" / "e1.json").read_text())["claims"]
+    assert ca == cb  # the paper's claims never see a contender
+    assert not (plain / "tables" / "contenders.md").exists()  # no contender, no page
+    assert (plain / "tables" / "e1_noise_estimates.md").read_bytes() == (withc / "tables" / "e1_noise_estimates.md").read_bytes()
+
+
+def test_mirror_rows_equal_the_ekf_rows(e1_runs):
+    _, withc, _ = e1_runs
+    t = _table(withc, "table5_rmse_constant_noise")
+    cols = ["window", "state", "RMSE seed0", "RMSE mean", "RMSE std"]
+    ekf = t[t["filter"] == "ekf"][cols].reset_index(drop=True)
+    mirror = t[t["filter"] == "mirror"][cols].reset_index(drop=True)
+    pd.testing.assert_frame_equal(ekf, mirror)
+    assert set(t.loc[t["filter"] == "mirror", "contender status"]) == {"ran"}
+
+
+def test_broken_contenders_are_reported_in_their_rows(e1_runs):
+    _, withc, res = e1_runs
+    t = _table(withc, "table5_rmse_constant_noise")
+    status = dict(zip(t["filter"], t["contender status"]))
+    assert status["raises"] == "error: RuntimeError: deliberately broken"
+    assert status["wrong_shape"].startswith("error: returned shape (2, 3)")
+    assert status["diverges"] == "diverged at t = 0.5 s in 2/2 runs"
+    d = t[t["filter"] == "diverges"]
+    assert (d["runs"] == 0).all() and np.isnan(d["RMSE mean"]).all()  # never averaged in
+    page = (withc / "tables" / "contenders.md").read_text()
+    for text in ("deliberately broken", "returned shape (2, 3)", "diverged at t = 0.5 s"):
+        assert text in page
+
+
+def test_contenders_page_states_the_paired_comparison(e1_runs):
+    _, withc, res = e1_runs
+    mirror = [f for f in res.contenders if f.contender == "mirror" and f.versus == "ekf"]
+    assert mirror and {f.verdict for f in mirror} == {"no significant difference"}  # identical values: no test can differ
+    assert all(set(f.claim.split(", ")) <= {"e1-rmse-all", "e1-rmse-after1s"} for f in res.contenders)
+    ranks = [f for f in res.contenders if f.contender == "mirror" and f.verdict == "ranks"]
+    assert ranks and all("mean Friedman rank over 2 blocks" in f.test for f in ranks)
+
+
+def test_the_recording_holds_the_contender_under_its_name(e1_runs, rerun_cli):
+    _, withc, _ = e1_runs
+    out = rerun_cli("rrd", "print", withc / "rrd" / "e1.rrd")
+    if out.returncode != 0:
+        pytest.skip(f"rerun rrd print unavailable: {out.stderr[:200]}")
+    assert "/mirror/estimate/theta1" in out.stdout and "/raises/" not in out.stdout
+
+
+def test_estimator_output_is_copied_and_inputs_are_read_only():
+    t = np.arange(5) * 1e-3
+    p = EstimationProblem(u=np.zeros((1, 5, 2)), y=np.zeros((1, 5, 2)), t=t, Te=1e-3)
+    with pytest.raises(ValueError):
+        p.y[0, 0, 0] = 1.0
+
+    class Writes:
+        name, kind = "writes", "estimator"
+
+        def estimate(self, problem):
+            problem.u[0, 0, 0] = 1.0
+
+    assert run_estimator(Writes(), p).error.startswith("error: ValueError")
+
+
+def test_registry_sources_and_errors():
+    assert [c.name for c in resolve("ukf")] == ["ukf"] and [c.name for c in resolve("cmaes")] == ["cmaes"]
+    assert [c.name for c in resolve("tests.test_contenders:MirrorEKF")] == ["mirror"]
+    for bad in ("", "nope", "no_such_module:f", "fdd_ftc.contenders.ukf:missing"):
+        with pytest.raises(ConfigError, match="--contender"):
+            resolve(bad)
+    with pytest.raises(ConfigError, match="kind"):
+        check_contender(type("K", (), {"name": "k", "kind": "filter"})())
+    with pytest.raises(ConfigError, match="estimate"):
+        check_contender(type("K", (), {"name": "k", "kind": "estimator"})())
+    try:
+        register(MirrorEKF())
+        assert [c.name for c in collect()] == ["mirror"]
+        assert [c.name for c in RunContext().contenders] == ["mirror"]  # the notebook path: register, then run
+        with pytest.raises(ConfigError, match="unique"):
+            collect(["tests.test_contenders:SecondMirror"])  # another method under a registered name
+    finally:
+        clear()
+    assert RunContext().contenders == ()
+
+
+def test_cli_flag_reaches_the_context(fdd_ftc_cli, tmp_path):
+    out = fdd_ftc_cli("reproduce", "e1", "--profile", "quick", "--contender", "nope", "--out", tmp_path)
+    assert out.returncode != 0 and "--contender" in out.stderr and "Traceback" not in out.stderr
