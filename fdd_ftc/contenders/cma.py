@@ -46,4 +46,4 @@ class CMAESContender:
                 left -= m
                 if m < len(Z):
                     return  # the budget ends inside this generation
-                opt.tell(list(zip(Z, np.where(np.isfinite(f), f, np.finfo(float).max))))
+                opt.tell(list(zip(Z, np.where(np.isfinite(f), f, np.finfo(float).max))))  # D30: no inf for CMA-ES

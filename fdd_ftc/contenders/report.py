@@ -6,7 +6,7 @@ rebuilt from ``claims/``. A run of an experiment without contenders removes that
 the page never speaks of tables that no longer hold the contender. With no stored file, no page: the paper
 profile's outputs without contenders are the paper's.
 
-Statistics are `fdd_ftc.stats`'s: a two-sided paired test over the seeds (``paired_test``: Wilcoxon
+Statistics (D31) are `fdd_ftc.stats`'s: a two-sided paired test over the seeds (``paired_test``: Wilcoxon
 signed-rank from 6 pairs on, else the exact sign test) of the contender against the paper's method on the
 claim's measure, and the Friedman mean ranks of every method over the seeds (or functions).
 """

@@ -288,7 +288,7 @@ def contender_findings(t, sim, cruns, all_metrics, rocs, crocs, events, threshol
     e3-a-aekf-identifies: the claim's identification criterion applied to the contender at the paper thresholds
     (the claims' reading of the thresholds; contenders are not calibrated, D12 needs extra fault-free runs);
     ρ̂ RMSE on the steady windows per actuator, paired over seeds with each paper filter; e3-roc-*: the equal-FAR
-    claims with the contender as the candidate against the A-AEKF (AUC with its paired bootstrap interval)."""
+    claims with the contender as the candidate against the A-AEKF (AUC with its paired bootstrap interval). D31."""
     out = []
     for name, r in cruns.items():
         if not r.ok:

@@ -46,7 +46,7 @@ from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import fault_events
 from ..scenario import Scenario
-from .common import COLORS, E3_Q, E3_R, diverged_at, log_arm, log_more_runs, ntsc_gains
+from .common import COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, log_more_runs, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=5.0, seeds=2), "paper": dict(horizon=20.0, seeds=20)}
@@ -236,6 +236,59 @@ def _claims(res: dict, mets: dict, u_ref_tv: np.ndarray, seeds: list[int]) -> li
 # -- experiment ------------------------------------------------------------------------------------------
 
 
+def _contender_sims(ctx: RunContext, horizon: float, seeds) -> dict:
+    """Issue 16: ``{(case, name): SimResult or error text}`` of every controller contender in each case, the same
+    scenarios and seeds as the paper's controllers (true-state feedback); run here, one after the other."""
+    from ..contenders.outcome import error_text
+    from ..contenders.registry import of_kind
+
+    out = {}
+    for c in ([] if ctx.study else of_kind(ctx.contenders, "controller")):
+        for case in CASES:
+            sc = case_scenario(case, horizon, tuple(seeds))
+            try:
+                with np.errstate(all="ignore"):
+                    out[(case, c.name)] = simulate(sc, c.controller(sc.arm, sc.Te))
+            except Exception as exc:  # a broken contender is its rows' text, never the paper's controllers' end
+                out[(case, c.name)] = error_text(exc)
+    return out
+
+
+def contender_rows_and_findings(csims: dict, res: dict, mets: dict) -> tuple[list[dict], list]:
+    """Table rows of the controller contenders (as the paper's) and, per case, their RMSE after 2 s against the
+    NTSC's and SMC's (paired over seeds) with the Friedman ranks (D31)."""
+    from ..contenders.report import Finding, finite_mean, fmt, friedman_text, paired_verdict, status_findings
+
+    rows, findings = [], []
+    claim = {"nominal": "e4-accuracy", "disturbance": "e4-robustness", "faults": "e4-faults-degrade"}
+    for (case, name), r in csims.items():
+        if isinstance(r, str):
+            rows.append({"case": case, "controller": name, "contender status": r})
+            findings += status_findings("e4", claim[case], {name: r})
+            continue
+        gone = diverged_at(r.t, r.x, r.u_applied)
+        status = divergence_text(name, gone) or "ran"
+        m_all = M.tracking_metrics(r.t, r.error, r.u_applied)
+        _, e2, u2 = M.window(r.t, r.error, r.u_applied, t0=M.TRANSIENT)
+        after = M.rmse(e2)
+        rows += [{**row, "contender status": status} for row in metric_rows(m_all, gone, case=case, controller=name)]
+        rows += [{"case": case, "controller": name, "joint": j + 1, "metric": "RMSE e after 2 s [rad]",
+                  **summarise(after[:, j], gone), "contender status": status} for j in range(2)]
+        after = np.where(np.isfinite(gone)[:, None], np.nan, after)
+        for j in range(2):
+            for c in CONTROLLERS:
+                test, verdict = paired_verdict(after[:, j], mets[(case, c, "after")]["rmse"][:, j])
+                findings.append(Finding("e4", claim[case], name, c, f"{case}: RMSE e{j + 1} after 2 s [rad]",
+                                        fmt(finite_mean(after[:, j])), fmt(finite_mean(mets[(case, c, "after")]["rmse"][:, j])),
+                                        test, verdict))
+            findings.append(Finding("e4", claim[case], name, ", ".join(CONTROLLERS), f"{case}: RMSE e{j + 1} after 2 s [rad]",
+                                    "-", "-", friedman_text({**{c: mets[(case, c, "after")]["rmse"][:, j] for c in CONTROLLERS},
+                                                             name: after[:, j]}), "ranks"))
+        if status != "ran":
+            findings += status_findings("e4", claim[case], {name: status})
+    return rows, findings
+
+
 @experiment("e4", title="SMC vs NTSC: tracking, disturbance, faults without FTC", reproduces="Sec. III-C")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -262,8 +315,10 @@ def run(ctx: RunContext) -> ExperimentResult:
             {"case": case, "controller": c, "joint": j + 1, "metric": "RMSE e after 2 s [rad]", **summarise(mets[(case, c, "after")]["rmse"][:, j], gone)}
             for j in range(2)
         ]
+    csims = _contender_sims(ctx, horizon, seeds)
+    crows, findings = contender_rows_and_findings(csims, res, mets)
     order = {k: i for i, k in enumerate((*CASES, "noise_free"))}
-    frame = pd.DataFrame(rows)
+    frame = pd.DataFrame(rows + crows)
     frame = frame.assign(_o=frame["case"].map(order)).sort_values(["_o", "joint", "metric", "controller"], kind="stable")
     frame = frame.drop(columns="_o").reset_index(drop=True)
     sc0 = res[("nominal", "ntsc")].scenario
@@ -295,6 +350,9 @@ def run(ctx: RunContext) -> ExperimentResult:
                 if cs == case:
                     log_controller_run(rec, f"{case}/", c, r)
                     log_more_runs(rec, r.seeds, ctx.log_seeds, lambda view, k: log_controller_run(view, f"{case}/", c, r, run=k))
+            for (cs, c), r in csims.items():
+                if cs == case and not isinstance(r, str):
+                    log_controller_run(rec, f"{case}/", c, r)
             log_arm(rec, f"{case}/arm/reference", r0.t, r0.theta_d, r0.scenario.arm, r0.scenario.Te, COLORS["reference"])
             if r0.scenario.faults:
                 rec.series(f"{case}/fault/true", r0.t, r0.rho, ("rho1", "rho2"))
@@ -306,4 +364,4 @@ def run(ctx: RunContext) -> ExperimentResult:
                                                                u_ref=reference_torque(res[(case, "ntsc")].scenario) if case == "nominal" else None)
                for case in ("nominal", "faults")}
     return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
-                            figures=figures)
+                            figures=figures, contenders=findings)
