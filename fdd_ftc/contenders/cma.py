@@ -29,6 +29,14 @@ class CMAESContender:
         return cmaes.__version__
 
     def minimize(self, fun, bounds, *, budget: int, pop_size: int, seed: int) -> None:
+        from threadpoolctl import threadpool_limits
+
+        # CMA-ES's eigendecomposition of a d x d covariance (d <= 30) gains nothing from BLAS threads and, on a
+        # shared 2-core machine, lost 5x to them (measured: 17 s vs 3.3 s per 30-D, 25,000-evaluation run)
+        with threadpool_limits(limits=1):
+            self._minimize(fun, bounds, budget=budget, pop_size=pop_size, seed=seed)
+
+    def _minimize(self, fun, bounds, *, budget: int, pop_size: int, seed: int) -> None:
         from cmaes import CMA
 
         lo, hi = bounds[:, 0], bounds[:, 1]

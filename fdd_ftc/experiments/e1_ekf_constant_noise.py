@@ -110,5 +110,5 @@ def run(ctx: RunContext) -> ExperimentResult:
                                                                   log_contenders(view, t, sim.x, cruns, run=k, stride=stride)))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS + tuple(extra)), bands_grid(FILTERS), noise_grid("a_ekf")),
                                     collapse_panels=True))
-    figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, results)}
+    figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, {**results, **extra})}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

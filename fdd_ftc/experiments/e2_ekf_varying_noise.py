@@ -172,5 +172,5 @@ def run(ctx: RunContext) -> ExperimentResult:
                                              noise_grid("a_ekf")),
                                     collapse_panels=True))
     high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
-    figures = {} if ctx.study else {"e2_fig5_states": state_estimates(sim, results, shaded=high)}
+    figures = {} if ctx.study else {"e2_fig5_states": state_estimates(sim, {**results, **extra}, shaded=high)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

@@ -371,7 +371,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     if not (ctx.quick or ctx.study):
         tables.append(sensitivity_table(t, sim, events))
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
-        t, sim.rho, {f: r.rho_hat for f, r in results.items()}, PAPER_THRESHOLDS,
-        {f: all_metrics[(f, "paper")]["flags"] for f in results}, seed=seeds[0]),
+        t, sim.rho, {**{f: r.rho_hat for f, r in results.items()}, **{n: r.rho_hat for n, r in faulty.items()}}, PAPER_THRESHOLDS,
+        {f: all_metrics[(f, "paper")]["flags"] for f in [*results, *faulty]}, seed=seeds[0]),
         "e3_fdd_roc": roc_figure(rocs)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

@@ -360,7 +360,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                 times, texts = fault_events(r0.scenario)
                 rec.text_events(f"{case}/events", times, texts, level="WARN")
         rec.blueprint(blueprint())
-    figures = {} if ctx.study else {f"e4_{case}_smc_vs_ntsc": controller_comparison({c: res[(case, c)] for c in CONTROLLERS},
+    figures = {} if ctx.study else {f"e4_{case}_smc_vs_ntsc": controller_comparison({**{c: res[(case, c)] for c in CONTROLLERS},
+                                                                **{n: r for (cs, n), r in csims.items() if cs == case and not isinstance(r, str)}},
                                                                u_ref=reference_torque(res[(case, "ntsc")].scenario) if case == "nominal" else None)
                for case in ("nominal", "faults")}
     return ExperimentResult(tables=[table], claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},

@@ -195,6 +195,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     gains_path = write_text_atomic(ctx.out_dir / "tuned_gains.json", json.dumps(tuned, indent=2, sort_keys=True) + "\n")
     from ..figures import tuning_convergence
 
-    figures = {} if ctx.study else {"e7_fig3_tuning_convergence": tuning_convergence(results, reference={"SPEC §3 default gains (untuned)": default_cost})}
+    figures = {} if ctx.study else {"e7_fig3_tuning_convergence": tuning_convergence({**results, **{n: [r for r, _, _ in cres[n]] for n in ccost}}, reference={"SPEC §3 default gains (untuned)": default_cost})}
     return ExperimentResult(tables=[runs_table, summary_table], claims=claims, recordings=[path, gains_path], seeds=seeds,
                             figures=figures, contenders=findings)
