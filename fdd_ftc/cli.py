@@ -130,7 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="run experiments and write tables, claims and recordings")
     r.add_argument("experiment", nargs="+", help="experiment ids (see `fdd-ftc list`) or 'all'; run in the registry's order")
-    r.add_argument("--profile", choices=("quick", "paper"), default="paper", help="quick: short runs; paper: the paper's settings")
+    r.add_argument("--profile", choices=("quick", "paper", "contenders"), default="paper",
+                   help="quick: short runs; paper: the paper's settings; contenders: the paper's settings with the shipped "
+                        "contenders (ukf, cmaes), written to reports/contenders/")
     r.add_argument("--seeds", type=_positive_int, default=None, help="number of Monte Carlo seeds/runs (default: the profile's)")
     r.add_argument("--seed", type=_non_negative_int, default=0, help="first seed (default 0)")
     r.add_argument("--out", type=Path, default=None,
@@ -306,8 +308,10 @@ def _cmd_reproduce(args) -> int:
     if args.seeds is not None:  # refused before any work when even the smallest run of every seed cannot fit
         require_memory(args.seeds * (BYTES_PER_SEED + MIN_RUN_SAMPLES * MIN_BYTES_PER_RUN_STEP), "--seeds", args.seeds,
                        f"{args.seeds} runs of at least {MIN_RUN_SAMPLES} samples each", hint="use fewer seeds")
-    from .contenders.registry import collect
+    from .contenders.registry import SHIPPED, collect
 
+    if args.profile == "contenders":  # issue 16: the paper profile with both shipped contenders, in its own folder
+        args.profile, args.contender = "paper", [*SHIPPED, *args.contender]
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,

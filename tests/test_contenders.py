@@ -156,3 +156,16 @@ def test_registry_sources_and_errors():
 def test_cli_flag_reaches_the_context(fdd_ftc_cli, tmp_path):
     out = fdd_ftc_cli("reproduce", "e1", "--profile", "quick", "--contender", "nope", "--out", tmp_path)
     assert out.returncode != 0 and "--contender" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_profile_contenders_is_the_paper_profile_with_both_shipped(monkeypatch, tmp_path):
+    import fdd_ftc.experiments as experiments
+    from fdd_ftc import cli
+    from fdd_ftc.experiments.registry import ExperimentResult
+
+    seen = []
+    monkeypatch.setattr(experiments, "run_experiment", lambda eid, ctx: (seen.append(ctx), (ExperimentResult(), [], 0.0))[1])
+    assert cli.main(["reproduce", "e1", "--profile", "contenders", "--out", str(tmp_path), "--no-progress"]) == 0
+    (ctx,) = seen
+    assert ctx.profile == "paper" and [c.name for c in ctx.contenders] == ["ukf", "cmaes"]
+    assert cli.default_out("contenders", None) == cli.Path("reports") / "contenders"

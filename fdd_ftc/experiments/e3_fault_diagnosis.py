@@ -282,7 +282,7 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Tabs(fig6, noise, states), collapse_panels=True)
 
 
-def contender_findings(t, sim, cruns, all_metrics, rocs, crocs, events, thresholds: str, Te: float) -> list[Finding]:
+def contender_findings(cruns, all_metrics, rocs, crocs, events, Te: float) -> list[Finding]:
     """Issue 16: per E3 claim, each contender's fault diagnosis against the paper's filters on the same runs.
 
     e3-a-aekf-identifies: the claim's identification criterion applied to the contender at the paper thresholds
@@ -351,7 +351,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         all_metrics[(n, "paper")] = evaluate(t, r.rho_hat, sim.rho, PAPER_THRESHOLDS, events)
     crocs = roc_results(t, {n: r.rho_hat for n, r in faulty.items()}, sim.rho, events, seed=ctx.base_seed,
                         fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in faulty})
-    findings = contender_findings(t, sim, cruns, all_metrics, rocs, crocs, events, "paper", sc.Te)
+    findings = contender_findings(cruns, all_metrics, rocs, crocs, events, sc.Te)
 
     path = ctx.rrd_path("e3")
     stride = stride_for(t.size)
@@ -373,5 +373,5 @@ def run(ctx: RunContext) -> ExperimentResult:
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
         t, sim.rho, {**{f: r.rho_hat for f, r in results.items()}, **{n: r.rho_hat for n, r in faulty.items()}}, PAPER_THRESHOLDS,
         {f: all_metrics[(f, "paper")]["flags"] for f in [*results, *faulty]}, seed=seeds[0]),
-        "e3_fdd_roc": roc_figure(rocs)}
+        "e3_fdd_roc": roc_figure({**rocs, **crocs})}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)
