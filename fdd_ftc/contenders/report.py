@@ -123,7 +123,7 @@ def render(paths) -> str:
         eid = Path(p).stem
         lines += [f"## {eid}", "", "Profile " + str(prov.get("profile", "?")) + ", seeds " + str(prov.get("seeds", "?"))
                   + ", commit " + str(prov.get("commit", "?")) + ".", "",
-                  "| claim | contender | versus | measure | contender | versus value | test | verdict |",
+                  "| claim | contender | versus | measure | contender value | versus value | test | verdict |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         for f in data["findings"]:
             lines.append("| " + " | ".join(_cell(f[k]) for k in ("claim", "contender", "versus", "measure", "contender_value",

@@ -301,8 +301,10 @@ def contender_findings(cruns, all_metrics, rocs, crocs, events, Te: float) -> li
         ms, crit, ev = identification(name, name, m, events)
         verdict = judge(crit, ms)
         paper_ms, paper_crit, _ = identification("a_aekf", "A-AEKF", all_metrics[("a_aekf", "paper")], events)
+        holds = {REPRODUCED: "criterion holds"}
         out.append(Finding("e3", "e3-a-aekf-identifies", name, "a_aekf", "identifies time, size and location of both faults "
-                           "(paper Th)", verdict, judge(paper_crit, paper_ms), "E3 criterion (MAX_DELAY, size error < Th, false "
+                           "(paper Th)", holds.get(verdict, verdict.lower()),
+                           holds.get(judge(paper_crit, paper_ms), judge(paper_crit, paper_ms).lower()), "E3 criterion (MAX_DELAY, size error < Th, false "
                            f"share < {MAX_FALSE_SHARE:g})", "identifies" if verdict == REPRODUCED else "does not identify"))
         for f in FILTERS:
             for i in range(2):

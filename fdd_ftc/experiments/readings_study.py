@@ -106,7 +106,8 @@ def _cell_worker(task) -> tuple[list, list]:
             produced.setdefault(key, value)
     if "tmp" not in _WORKER:
         _WORKER["tmp"] = tempfile.TemporaryDirectory(prefix="fdd-ftc-readings-worker-")
-    ctx = RunContext(**fields, reading=reading, out_dir=_WORKER["tmp"].name, study=True, jobs=1, produced=produced)
+    ctx = RunContext(**fields, reading=reading, out_dir=_WORKER["tmp"].name, study=True, jobs=1, produced=produced,
+                     contenders=())  # a study judges the paper's methods only (issue 16)
     result = get_experiment(eid).run(ctx)
     return result.claims, list(result.seeds)
 
