@@ -28,11 +28,16 @@ class Breaks:
 
 
 @pytest.fixture(scope="module")
-def e4(tmp_path_factory):
+def gains(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gains") / "gains.json"  # SPEC §3's untuned gains: no E7 tuning run needed here
+    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3},
+                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def e4(tmp_path_factory, gains):
     out = tmp_path_factory.mktemp("e4")
-    gains = out / "gains.json"  # SPEC §3's untuned gains: no E7 tuning run needed for this test
-    gains.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3},
-                                 "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
     res, _, _ = run_experiment("e4", RunContext(profile="quick", seeds=2, out_dir=out, gains=gains, contenders=(CT(), Breaks())))
     return out, res
 
@@ -54,3 +59,14 @@ def test_controller_contender_rows_and_findings(e4):
     verdicts = [f for f in res.contenders if f.contender == "computed_torque" and f.versus == "ntsc"]
     assert len(verdicts) == 6 and all(f.claim.startswith("e4-") for f in verdicts)
     assert "no controller today" in (out / "tables" / "contenders.md").read_text()
+
+
+def test_controller_contender_in_the_ftc_loop_of_e5(tmp_path, gains):
+    res, _, _ = run_experiment("e5", RunContext(profile="quick", out_dir=tmp_path, gains=gains, contenders=(CT(), Breaks())))
+    t = pd.read_csv(tmp_path / "tables" / "e5_active_ftc.csv", comment="#")
+    ct = t[t["variant"] == "computed_torque"]
+    paper = t[t["variant"] == "ntsc_ftc"]
+    assert len(ct) == len(paper) > 0 and list(ct["window"]) == list(paper["window"])
+    assert set(t.loc[t["variant"] == "breaks", "contender status"]) == {"error: RuntimeError: no controller today"}
+    assert {f.versus for f in res.contenders if f.contender == "computed_torque"} == {"ntsc_ftc", "smc_ftc"}
+    assert {c.id for c in res.claims} >= {"e5-ntsc-vs-smc-ftc"}

@@ -347,6 +347,44 @@ def decision_thresholds(ctx, sc: Scenario, names, filter_reading: dict) -> tuple
         f"{f} Th = ({cal[f].thresholds[0]:.4g}, {cal[f].thresholds[1]:.4g})" for f in fdd_filters)
 
 
+def contender_variant(contender, sc: Scenario, filter_reading: dict, thresholds: dict):
+    """Issue 16: a controller contender in the paper's scheme's place: fed the A-AEKF estimate, ρ̂ and the decision
+    flags of ``ntsc_ftc`` (same filter, thresholds, scenario and seeds). A SimResult or the error text."""
+    from ..contenders.outcome import error_text
+
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return simulate(sc, contender.controller(sc.arm, sc.Te), feedback="estimate",
+                            estimator=build_filter(sc, FILTER, **(filter_reading or {})),
+                            decision=ThresholdDecision(thresholds.get(FILTER, PAPER_THRESHOLDS)))
+    except Exception as exc:  # a broken contender is its rows' text, never the paper's variants' end
+        return error_text(exc)
+
+
+def contender_findings(csims: dict, wm: dict, wins, gone: dict) -> list:
+    """Per window after the start-up: each contender's RMSE against ``ntsc_ftc``'s and ``smc_ftc``'s, paired over
+    seeds (the same seeds and in-loop FDD), for the claims on the FTC loop (D31)."""
+    from ..contenders.report import Finding, finite_mean, fmt, paired_verdict, status_findings
+
+    out = []
+    for name, r in csims.items():
+        if isinstance(r, str) or divergence_text(name, gone[name]):
+            out += status_findings("e5", "e5-ntsc-vs-smc-ftc", {name: r if isinstance(r, str) else divergence_text(name, gone[name])})
+            if isinstance(r, str):
+                continue
+        for w in wins[1:]:
+            k = window_name(w)
+            for j in range(2):
+                c = np.where(np.isfinite(gone[name]), np.nan, wm[name][k]["rmse"][:, j])
+                for ref in ("ntsc_ftc", "smc_ftc"):
+                    if ref not in wm:
+                        continue
+                    test, verdict = paired_verdict(c, wm[ref][k]["rmse"][:, j])
+                    out.append(Finding("e5", "e5-ntsc-vs-smc-ftc", name, ref, f"RMSE e{j + 1} on {k}", fmt(finite_mean(c)),
+                                       fmt(finite_mean(wm[ref][k]["rmse"][:, j])), test, verdict))
+    return out
+
+
 @experiment("e5", title="closed-loop active FTC: A-AEKF + decision + NTSC-FTC", reproduces="Sec. II-D, Fig. 1")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -358,6 +396,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     thresholds, th_note = decision_thresholds(ctx, sc, names, filter_reading)
     sims = map_tasks(simulate_variant, [(n, sc, gains, filter_reading, thresholds) for n in names], ctx.jobs)
     res = dict(zip(names, sims))
+    from ..contenders.registry import of_kind
+
+    csims = {c.name: contender_variant(c, sc, filter_reading, thresholds)
+             for c in ([] if ctx.study else of_kind(ctx.contenders, "controller"))}
     wins = windows(sc, prof["transient"])
 
     wm, rows = {}, []
@@ -369,6 +411,17 @@ def run(ctx: RunContext) -> ExperimentResult:
             for j in range(2):
                 for mname, label in WINDOW_LABELS.items():
                     rows.append({"variant": n, "window": k, "joint": j + 1, "metric": label, **summarise(wm[n][k][mname][:, j], gone[n])})
+    for n, r in csims.items():  # contender rows after the paper's variants, with their status
+        if isinstance(r, str):
+            rows.append({"variant": n, "contender status": r})
+            continue
+        gone[n] = diverged_at(r.t, r.x, r.u_applied, r.x_hat)
+        wm[n] = window_metrics(r, wins)
+        status = divergence_text(n, gone[n]) or "ran"
+        rows += [{"variant": n, "window": window_name(w), "joint": j + 1, "metric": label,
+                  **summarise(wm[n][window_name(w)][mname][:, j], gone[n]), "contender status": status}
+                 for w in wins for j in range(2) for mname, label in WINDOW_LABELS.items()]
+    findings = contender_findings(csims, wm, wins, gone)
     table = Table(
         "e5_active_ftc",
         "E5: closed-loop active FTC — tracking before and after each fault",
@@ -382,6 +435,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             + f"; {th_note}; "
             "reconfiguration: ρ̃_i = clip(ρ̂_i, 0, 0.95) while flag i is up, else 0 (Fig. 1, D16). Variants: "
             + "; ".join(f"{n} = {VARIANTS[n].label}" for n in names)
+            + "".join(f"; {n} = contender controller + A-AEKF + decision (issue 16)" for n in csims)
             + f". {gains_note}. SMC-FTC: λ = k = 5. Metrics on the applied torque, per window; seed0 = first seed; "
             "mean ± std over the runs with a finite value that did not diverge. Diverged runs (non-finite state, estimate or "
             "torque): " + ("; ".join(divergence_text(n, d) for n, d in gone.items() if divergence_text(n, d)) or "none") + "."
@@ -390,7 +444,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     fdd, fdd_rows = {}, []
     events = events_from_scenario(sc)
-    for n, r in res.items():
+    for n, r in res.items():  # the paper's variants only: a contender's loop uses ntsc_ftc's filter and decision
         if r.flags is None or r.rho_hat is None:
             continue
         m = event_metrics(r.t, r.flags, r.rho_hat, r.rho, events, startup=prof["transient"])
@@ -434,6 +488,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         for n, r in res.items():
             _log(rec, n, r)
             log_more_runs(rec, r.seeds, ctx.log_seeds, lambda view, k: _log(view, n, r, run=k))
+        for n, r in csims.items():
+            if not isinstance(r, str):
+                _log(rec, n, r)
         rec.fault_markers("fault/true", sc.faults)
         times, texts = fault_events(sc)
         if "ntsc_ftc" in res and res["ntsc_ftc"].flags is not None:
@@ -449,4 +506,4 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     figures = {} if ctx.study else {"e5_active_ftc": active_ftc(res, sc.faults)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
-                            figures=figures)
+                            figures=figures, contenders=findings)
