@@ -1,7 +1,7 @@
 """Shipped optimiser contender: CMA-ES of the ``cmaes`` package (issue 16), on E6's Table 3 and E7's NTSC tuning.
 
 Same rules as the paper's methods (D20, `fdd_ftc.contenders.optimisers`): population ``pop_size`` (λ), exactly
-``budget`` evaluations, the run's optimiser seed. D30: CMA-ES searches the unit cube mapped affinely onto the
+``budget`` evaluations, the run's optimiser seed. D31: CMA-ES searches the unit cube mapped affinely onto the
 bounds (so one step size fits bounds of different widths, E7), starts from a mean drawn uniformly in the cube from
 the run's seed (a start at the centre would sit on the optimum of most of F1-F13, which no other method is given)
 with ``sigma0 = 0.3`` (0.3 of the range), and restarts from a new uniform mean, same λ and σ0, when ``should_stop()``
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SIGMA0 = 0.3  # D30, in units of the range of each coordinate
+SIGMA0 = 0.3  # D31, in units of the range of each coordinate
 
 
 class CMAESContender:
@@ -54,4 +54,4 @@ class CMAESContender:
                 left -= m
                 if m < len(Z):
                     return  # the budget ends inside this generation
-                opt.tell(list(zip(Z, np.where(np.isfinite(f), f, np.finfo(float).max))))  # D30: no inf for CMA-ES
+                opt.tell(list(zip(Z, np.where(np.isfinite(f), f, np.finfo(float).max))))  # D31: no inf for CMA-ES

@@ -5,7 +5,7 @@ of Eqs. 16-19 when the experiment diagnoses faults, E3), the same measurement ``
 D4), the same start ``x̂0 = 0, P0`` and the same assumed ``Q̂0``, ``R̂0``, kept fixed as the EKF (Algorithm 1)
 and the AEKF keep them: the UKF is the unscented counterpart of the EKF/AEKF, not of the adaptive filters.
 
-D29: sigma points ``MerweScaledSigmaPoints(n, alpha=1, beta=2, kappa=0)`` (every weight >= 0, so the
+D30: sigma points ``MerweScaledSigmaPoints(n, alpha=1, beta=2, kappa=0)`` (every weight >= 0, so the
 predicted covariance stays a positive sum); the square root of ``(n + λ) P`` is the symmetric eigen-root with
 round-off negative eigenvalues clipped to 0 (:func:`psd_sqrt`) instead of filterpy's Cholesky factor, which
 fails at the second sample under the paper's ``Q̂ = R̂ = 1e-20`` (P's eigenvalues span 1e-20 .. 1, beyond double
@@ -23,12 +23,12 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from ..estimation.linalg import as_covariance
 
-ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0  # D29
+ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0  # D30
 
 
 def psd_sqrt(A: np.ndarray) -> np.ndarray:
     """``U`` with ``Uᵀ U = A`` for a symmetric positive semi-definite ``A`` (rows are the sigma offsets, as
-    filterpy's upper Cholesky factor): ``U = sqrt(max(Λ, 0)) Vᵀ`` from ``A = V Λ Vᵀ`` (D29)."""
+    filterpy's upper Cholesky factor): ``U = sqrt(max(Λ, 0)) Vᵀ`` from ``A = V Λ Vᵀ`` (D30)."""
     lam, V = np.linalg.eigh(0.5 * (A + A.T))
     return np.sqrt(np.maximum(lam, 0.0))[:, None] * V.T
 
@@ -73,7 +73,7 @@ def run_ukf(model, u: np.ndarray, y: np.ndarray, *, Q, R, P0=1.0, x0=None, t=Non
                 yk = y[b, k]
                 if np.all(np.isfinite(yk)):
                     f.update(yk)
-                f.P = 0.5 * (f.P + f.P.T)  # D29
+                f.P = 0.5 * (f.P + f.P.T)  # D30
             except np.linalg.LinAlgError:  # eigh or the innovation's inverse failed: the run diverged here
                 break
             if not np.all(np.isfinite(f.x)):

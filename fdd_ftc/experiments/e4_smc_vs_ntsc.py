@@ -256,7 +256,7 @@ def _contender_sims(ctx: RunContext, horizon: float, seeds) -> dict:
 
 def contender_rows_and_findings(csims: dict, res: dict, mets: dict) -> tuple[list[dict], list]:
     """Table rows of the controller contenders (as the paper's) and, per case, their RMSE after 2 s against the
-    NTSC's and SMC's (paired over seeds) with the Friedman ranks (D31)."""
+    NTSC's and SMC's (paired over seeds) with the Friedman ranks (D32)."""
     from ..contenders.report import Finding, finite_mean, fmt, friedman_text, paired_verdict, status_findings
 
     rows, findings = [], []
