@@ -130,7 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="run experiments and write tables, claims and recordings")
     r.add_argument("experiment", nargs="+", help="experiment ids (see `fdd-ftc list`) or 'all'; run in the registry's order")
-    r.add_argument("--profile", choices=("quick", "paper"), default="paper", help="quick: short runs; paper: the paper's settings")
+    r.add_argument("--profile", choices=("quick", "paper", "contenders"), default="paper",
+                   help="quick: short runs; paper: the paper's settings; contenders: the paper's settings with the shipped "
+                        "contenders (ukf, cmaes), written to reports/contenders/")
     r.add_argument("--seeds", type=_positive_int, default=None, help="number of Monte Carlo seeds/runs (default: the profile's)")
     r.add_argument("--seed", type=_non_negative_int, default=0, help="first seed (default 0)")
     r.add_argument("--out", type=Path, default=None,
@@ -150,6 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "tunes in this invocation (run first when not asked for)")
     r.add_argument("--log-seeds", type=_positive_int, default=1, metavar="N",
                    help="record the first N Monte Carlo runs in the .rrd files (run k > 0 under seeds/seed<s>/; default 1)")
+    r.add_argument("--contender", action="append", default=[], metavar="NAME|MODULE:FACTORY",
+                   help="run a method beside the paper's (repeatable): a shipped one (ukf, cmaes) or module:factory; "
+                        "installed fdd_ftc.contenders entry points always run (fdd_ftc.contenders)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
     s = sub.add_parser("simulate", help="simulate a scenario file (computed torque on the true state) to an .rrd")
@@ -303,10 +308,14 @@ def _cmd_reproduce(args) -> int:
     if args.seeds is not None:  # refused before any work when even the smallest run of every seed cannot fit
         require_memory(args.seeds * (BYTES_PER_SEED + MIN_RUN_SAMPLES * MIN_BYTES_PER_RUN_STEP), "--seeds", args.seeds,
                        f"{args.seeds} runs of at least {MIN_RUN_SAMPLES} samples each", hint="use fewer seeds")
+    from .contenders.registry import SHIPPED, collect
+
+    if args.profile == "contenders":  # issue 16: the paper profile with both shipped contenders, in its own folder
+        args.profile, args.contender = "paper", [*SHIPPED, *args.contender]
     ctx = RunContext(
         profile=args.profile, seeds=args.seeds, base_seed=args.seed, out_dir=out_dir, jobs=args.jobs,
         progress=not args.no_progress, gains=args.gains, reading=args.reading or "", log_seeds=args.log_seeds,
-        scheduler=args.scheduler,
+        scheduler=args.scheduler, contenders=collect(args.contender),
     )
     if "all" in args.experiment and not ctx.reading.literal:
         ids = [i for i in ids if i != "readings"]  # the study tries every reading itself, from the literal one
