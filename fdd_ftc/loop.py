@@ -28,6 +28,12 @@ is a torque the plant can take. A NaN measurement (a sensor dropout) is not dive
 Storage: the loop stages each quantity time-major for a few hundred samples and copies the chunk into the
 (B, N+1, ·) result arrays (contiguous writes instead of one scattered write per run and sample). Only the
 outputs asked for are stored (``outputs``); by default what the experiments read (:data:`DEFAULT_OUTPUTS`).
+
+Fast path: for the common block set (default plain encoder sensor and process noise, RK4 plant, no block or
+the compiled A-(A)EKF as estimator, no block or `ThresholdDecision`, NTSC or SMC, bare or in `FaultTolerant`,
+and no estimator or sensor extras asked for) the loop runs compiled, a noise chunk per call
+(`fdd_ftc.kernels.closed_loop`): the same kernels in the same order, the same numbers (tested equal, bit for
+bit), without Python work per sample. Any other block takes the block-by-block loop below.
 """
 
 from __future__ import annotations
@@ -334,12 +340,24 @@ def simulate(
     t = scenario.times()
     rho = scenario.rho(t)
     theta_d, dtheta_d, ddtheta_d = scenario.reference.sample(t)
+    own_blocks = sensor is None and process_noise is None  # the scenario's D4 sensor and process noise
     white = WhiteNoise(seeds) if sensor is None or process_noise is None else None
     sensor = EncoderSensor.from_scenario(scenario, white) if sensor is None else sensor
     process_noise = ProcessNoise.from_scenario(scenario, white) if process_noise is None else process_noise
 
     n, C = N + 1, _stage_rows(B)
     full = lambda name, dtype=float: np.empty((B, n, WIDTHS[name]), dtype=dtype) if name in stored else None
+    fused = _fused_blocks(plant, controller, estimator, decision, sensor, process_noise, patterns, theta_d, own_blocks)
+    if fused is not None:
+        controller.reset(B)
+        sensor.reset(seeds)
+        process_noise.reset(seeds)
+        if estimator is not None:
+            estimator.reset(B)
+        res, extra_arrays, seen, stop, rho_given = _run_fused(
+            fused, scenario, plant, controller, t, rho, (theta_d, dtheta_d, ddtheta_d), sensor, process_noise, estimator, decision,
+            feedback, stored, patterns, B, N, full, budget, progress)
+        return _finish(scenario, seeds, t, rho, theta_d, res, extra_arrays, seen, stop, rho_given, estimator, base)
     res = {name: full(name) for name in ("x", "y", "u", "u_applied")}
     Sx = np.empty((C + 1, B, 4))  # x_k staged; row C is the first state of the next chunk
     Sx[0] = np.array(scenario.x0)
@@ -430,17 +448,126 @@ def simulate(
                 Sx[0] = Sx[j + 1]
                 k0 = k + 1
 
-    diverged_at = np.full(B, np.inf)
-    for b in np.flatnonzero(stop >= 0):  # stop the diverged runs: NaN after the first bad sample
+    extra_arrays = {k: v for s in extras.values() for k, v in s.arrays.items()}
+    seen = {k for s in extras.values() for k in s.seen}
+    return _finish(scenario, seeds, t, rho, theta_d, res, extra_arrays, seen, stop, rho_given, estimator, base)
+
+
+def _finish(scenario, seeds, t, rho, theta_d, res, extra_arrays, seen, stop, rho_given, estimator, base) -> SimResult:
+    """Stop the diverged runs (NaN after the first bad sample, flags raised) and assemble the SimResult."""
+    diverged_at = np.full(len(seeds), np.inf)
+    for b in np.flatnonzero(stop >= 0):
         kb = stop[b]
         diverged_at[b] = t[kb]
-        for a in list(res.values()) + [a for s in extras.values() for a in s.arrays.values()]:
+        for a in list(res.values()) + list(extra_arrays.values()):
             if a is not None:
                 a[b, kb + 1 :] = True if a.dtype == bool else np.nan
     if estimator is not None and not rho_given:
         res["rho_hat"] = None
     arrays = {name: res.get(name) for name in OUTPUTS}
-    all_extras = {k: v for s in extras.values() for k, v in s.arrays.items()}
-    not_stored_extras = {k for s in extras.values() for k in s.seen} - set(all_extras)
-    return SimResult(scenario, seeds, t, rho, theta_d, arrays, Extras(all_extras, not_stored_extras), diverged_at,
+    return SimResult(scenario, seeds, t, rho, theta_d, arrays, Extras(extra_arrays, seen - set(extra_arrays)), diverged_at,
                      not_stored=set(OUTPUTS) - set(base))
+
+
+# -- the compiled fast path (module docstring) ------------------------------------------------------------------
+
+
+def _fused_blocks(plant, controller, estimator, decision, sensor, process_noise, patterns, theta_d, own_blocks):
+    """``(law, ftc)`` when the compiled closed loop covers these blocks (module docstring), else None."""
+    from . import kernels
+    from .control.ftc import FaultTolerant
+    from .control.ntsc import NTSC
+    from .control.smc import SMC
+    from .estimation.decision import ThresholdDecision
+    from .estimation.ekf import AdaptiveEKF
+    from .kernels.closed_loop import LAW_NTSC, LAW_SMC
+
+    if not (kernels.ENABLED and own_blocks and plant.integrator == "rk4" and sensor.plain):
+        return None
+    if any(p.startswith(("estimator/", "sensor/")) for p in patterns):
+        return None
+    if estimator is not None and not (type(estimator) is AdaptiveEKF and estimator._kernel is not None):
+        return None
+    if decision is not None and type(decision) is not ThresholdDecision:
+        return None
+    ftc = type(controller) is FaultTolerant
+    law = controller.base if ftc else controller
+    if type(law) not in (NTSC, SMC) or np.ndim(theta_d) != 2 or np.shape(theta_d)[1] != 2:
+        return None
+    return (LAW_NTSC if type(law) is NTSC else LAW_SMC), ftc
+
+
+def _no_filter_state(B: int) -> tuple:
+    """Arrays of the filter state's types for a loop without estimator (the kernel never reads them)."""
+    f, i = np.zeros, lambda *s: np.zeros(s, dtype=np.int64)
+    return (f((B, 6)), f((B, 6, 6)), f((B, 6, 6)), f((B, 2, 2)), f((B, 2)), f(B), np.zeros(B, bool), np.zeros(B, bool),
+            i(B), i(B), i(B), i(B), f(1), i(1), f(1), f((2, 6, 6)), f((0, 1, 1)), i(8))
+
+
+def _run_fused(fused, scenario, plant, controller, t, rho, ref, sensor, process_noise, estimator, decision, feedback,
+               stored, patterns, B, N, full, budget, progress):
+    """The closed loop through `fdd_ftc.kernels.closed_loop`, a noise chunk per call; returns what the
+    block-by-block loop hands to :func:`_finish` (the same arrays, extras and divergence marks)."""
+    from .control.ntsc import batch_gains
+    from .kernels.closed_loop import closed_loop_chunk
+
+    law_code, ftc = fused
+    law = controller.base if ftc else controller
+    n = N + 1
+    aug = estimator is not None and estimator.augmented
+    res = {name: full(name) for name in ("x", "y", "u", "u_applied")}
+    if estimator is not None:
+        res["x_hat"] = full("x_hat")
+        if aug:
+            res["rho_hat"] = full("rho_hat")
+    if decision is not None:
+        res["flags"] = full("flags", bool)
+    none3 = np.empty((0, 0, 0))
+    out = lambda name: none3 if res.get(name) is None else res[name]
+    # the controller's extras, as the block-by-block loop stores them ("<source>/<name>", first-seen order)
+    ctrl = _ExtraStore("control", patterns, B, n, 1, budget)
+    names = [law._EXTRA] + (["rho_used"] if ftc else [])
+    extra_arrays, seen = {}, {f"control/{k}" for k in names}
+    for k in names:
+        key = f"control/{k}"
+        if ctrl.all or key in ctrl.keys:
+            budget(B * n * 2 * 8.0)
+            extra_arrays[key] = np.empty((B, n, 2))
+    if estimator is not None and estimator.block_extras:
+        seen |= {f"estimator/{k}" for k in estimator.block_extras}
+    surf = extra_arrays.get(f"control/{law._EXTRA}", none3)
+    used = extra_arrays.get("control/rho_used", none3)
+    if estimator is not None:
+        e = estimator
+        est = (e.x, e.P, e.Q, e.R, e.innovation, e.nis, e.guard_r, e.guard_q, e.guard_r_count, e.guard_q_count,
+               e.updates, e.diverged_k, e._kernel["fcfg"], e._kernel["icfg"], e._gamma_table(n), e._kernel["fixed"],
+               e._no_out, e._kernel["cols"])
+    else:
+        est = _no_filter_state(B)
+    gains = np.stack(batch_gains(law._cache, law.gains, law._GAIN_NAMES, B))
+    thd, dthd, ddthd = (np.ascontiguousarray(r, dtype=float) for r in ref)
+    x = np.ascontiguousarray(np.broadcast_to(np.array(scenario.x0, dtype=float), (B, 4)))
+    scratch = dict(x_next=np.empty((B, 4)), u_prev=np.zeros((B, 2)), y3=np.empty((B, 1, 2)), u3=np.empty((B, 1, 2)),
+                   fb=np.empty((B, 4)))
+    th = np.asarray(decision._th if decision is not None else (np.inf, np.inf), dtype=float)
+    u_max = np.inf if plant.u_max is None else float(plant.u_max)
+    rho_c = np.ascontiguousarray(rho, dtype=float)
+    stop = np.full(B, -1, dtype=np.int64)
+    bar = progress_bar(total=n, desc=f"simulate {scenario.name}", enabled=progress, unit="step")
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # divergence is detected, not warned
+        for c in range(-(-n // CHUNK)):
+            k0, k1 = c * CHUNK, min(n, (c + 1) * CHUNK)
+            v = sensor.plain_noise_chunk(c)
+            w = process_noise.noise_chunk(c)
+            closed_loop_chunk(
+                k0, k1, 0, N, t, rho_c, thd, dthd, ddthd, v, w, x, scratch["x_next"], scratch["u_prev"],
+                scratch["y3"], scratch["u3"], scratch["fb"], est, estimator is not None, feedback == "estimate", aug,
+                decision is not None, th, law_code, gains, law._k, ftc, float(getattr(controller, "rho_max", 0.0)),
+                u_max, plant._kernel_constants, float(plant.disturbance_amplitude), float(scenario.Te),
+                out("x"), out("y"), out("u"), out("u_applied"), out("x_hat"), out("rho_hat"),
+                res["flags"] if res.get("flags") is not None else np.empty((0, 0, 0), dtype=bool), surf, used, stop)
+            bar.update(k1 - k0)
+    bar.close()
+    if estimator is not None:  # the block as its calls leave it: N updates after x̂0
+        estimator.k, estimator._started = N, True
+    return res, extra_arrays, seen, stop, aug

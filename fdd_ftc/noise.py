@@ -107,11 +107,16 @@ class ProcessNoise:
         self._k = 0
         self._chunk = -1
 
-    def __call__(self, t: float) -> np.ndarray:
-        c, j = divmod(self._k, CHUNK)
+    def noise_chunk(self, c: int) -> np.ndarray:
+        """``w_k`` (CHUNK, B, 2) of samples c·CHUNK .. (c+1)·CHUNK − 1, the values the calls return."""
         if c != self._chunk:
             z = self._white.chunk(c)[:, :, PROCESS_COLUMNS]
             self._w = apply_factor(self._factors.rows(c * CHUNK, (c + 1) * CHUNK), z)  # (CHUNK, B, 2)
             self._chunk = c
+        return self._w
+
+    def __call__(self, t: float) -> np.ndarray:
+        c, j = divmod(self._k, CHUNK)
+        w = self.noise_chunk(c)
         self._k += 1
-        return self._w[j]
+        return w[j]

@@ -206,6 +206,20 @@ class EncoderSensor:
         self._drop = np.broadcast_to(drop, (CHUNK, B, 2)) if self._may_drop else None
         self._chunk = c
 
+    @property
+    def plain(self) -> bool:
+        """True when the block only adds the D4 noise (no events, spikes or dropouts): ``y_k = [θ1, θ2]_k + v_k``."""
+        return not (self.config.events or self._may_drop or self._may_spike)
+
+    def plain_noise_chunk(self, c: int) -> np.ndarray:
+        """``v_k`` (CHUNK, B, 2) of samples c·CHUNK .. (c+1)·CHUNK − 1 of a :attr:`plain` sensor, the numbers its
+        calls add (the compiled closed loop of `fdd_ftc.kernels.closed_loop` adds them itself)."""
+        if not self.plain:
+            raise RuntimeError("plain_noise_chunk: this sensor has events, spikes or dropouts")
+        if c != self._chunk:
+            self._prepare(c)
+        return self._v
+
     def __call__(self, t: float, x: np.ndarray) -> SensorOutput:
         c, j = divmod(self._k, CHUNK)
         if c != self._chunk:
