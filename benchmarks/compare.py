@@ -23,7 +23,9 @@ def markdown(path: Path) -> str:
     got = ratios(path)
     walls = {k: t for k, t in targets.items() if "seconds_max" in t}
     lines = ["| benchmark | ours (µs) | peer (µs) | ratio peer/ours | target | met |", "|---|---|---|---|---|---|"]
-    for key in sorted((set(targets) | set(got)) - set(walls)):
+    # the entry points a user calls first (targets.toml: entry = true), then the component benchmarks
+    order = lambda key: (not targets.get(key, {}).get("entry", False), key)
+    for key in sorted((set(targets) | set(got)) - set(walls), key=order):
         t, r = targets.get(key, {}), got.get(key)
         if r is None:
             lines.append(f"| {t.get('what', key)} | – | – | – | – | not measured |")
