@@ -55,7 +55,6 @@ EXTRA_SOURCES = ("control", "estimator", "sensor")  # extras are stored as "<sou
 DEFAULT_OUTPUTS = ("x", "y", "u_applied", "x_hat", "rho_hat", "flags", "control/*")  # what the experiments read
 ALL_OUTPUTS = OUTPUTS + tuple(f"{s}/*" for s in EXTRA_SOURCES)
 STAGE_BYTES = 1 << 21  # staging buffers per quantity stay around this size (and hold 16..64 samples)
-RUN_BLOCK = 32  # runs per call of the compiled loop: their filter states (~1 kB each) stay in the core's cache
 
 
 class OutputNotStoredError(LookupError):
@@ -557,7 +556,6 @@ def _run_fused(fused, scenario, plant, controller, t, rho, ref, sensor, process_
     stop = np.full(B, -1, dtype=np.int64)
     flags = res["flags"] if res.get("flags") is not None else np.empty((0, 0, 0), dtype=bool)
     outs = [out("x"), out("y"), out("u"), out("u_applied"), out("x_hat"), out("rho_hat"), flags, surf, used]
-    rows = lambda a, sl: a[sl] if a.shape[0] else a  # a block's runs of a stored output (views: axis 0)
     settings = (law._k, ftc, float(getattr(controller, "rho_max", 0.0)), u_max, plant._kernel_constants,
                 float(plant.disturbance_amplitude), float(scenario.Te))
     bar = progress_bar(total=n, desc=f"simulate {scenario.name}", enabled=progress, unit="step")
@@ -566,14 +564,9 @@ def _run_fused(fused, scenario, plant, controller, t, rho, ref, sensor, process_
             k0, k1 = c * CHUNK, min(n, (c + 1) * CHUNK)
             v = sensor.plain_noise_chunk(c)
             w = process_noise.noise_chunk(c)
-            for b0 in range(0, B, RUN_BLOCK):  # a block of runs at a time: its filter state stays in cache
-                sl = slice(b0, b0 + RUN_BLOCK)
-                closed_loop_chunk(
-                    k0, k1, 0, N, t, rho_c, thd, dthd, ddthd, np.ascontiguousarray(v[:, sl]),
-                    np.ascontiguousarray(w[:, sl]), x[sl], *(a[sl] for a in scratch.values()),
-                    tuple(a[sl] for a in est[:12]) + est[12:], estimator is not None, feedback == "estimate", aug,
-                    decision is not None, th, law_code, np.ascontiguousarray(gains[:, sl]), *settings,
-                    *(rows(a, sl) for a in outs), stop[sl])
+            closed_loop_chunk(
+                k0, k1, 0, N, t, rho_c, thd, dthd, ddthd, v, w, x, *scratch.values(), est, estimator is not None,
+                feedback == "estimate", aug, decision is not None, th, law_code, gains, *settings, *outs, stop)
             bar.update(k1 - k0)
     bar.close()
     if estimator is not None:  # the block as its calls leave it: N updates after x̂0

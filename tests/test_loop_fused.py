@@ -92,11 +92,11 @@ def test_fused_loop_stops_diverged_runs_as_the_loop_does(monkeypatch):
     assert_same(fast, _block_by_block(monkeypatch, sc, make_controller("ntsc_ftc", sc.arm), **kw))
 
 
-def test_fused_loop_batch_of_many_blocks_equals_runs_one_at_a_time():
-    sc = scenario(0.3, FAULTS, range(loop.RUN_BLOCK + 5))  # two blocks of runs per kernel call
+def test_fused_loop_batch_equals_runs_one_at_a_time():
+    sc = scenario(0.3, FAULTS, range(40))
     kw = dict(decision=ThresholdDecision(), feedback="estimate")
     batch = simulate(sc, make_controller("ntsc_ftc", sc.arm), estimator=build_filter(sc), **kw)
-    for i in (0, loop.RUN_BLOCK, loop.RUN_BLOCK + 4):
+    for i in (0, 17, 39):
         one = simulate(sc, make_controller("ntsc_ftc", sc.arm), estimator=build_filter(sc), seeds=[i], **kw)
         assert batch.x[i].tobytes() == one.x[0].tobytes() and batch.rho_hat[i].tobytes() == one.rho_hat[0].tobytes()
 
