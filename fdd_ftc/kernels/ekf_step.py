@@ -246,13 +246,13 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
     for b in range(B):
         for j in range(nsteps):
             if diverged[b] < 0:
-                ub = u[b, iu0 + j]
-                yb = y[b, iy0 + j]
+                u0, u1 = u[b, iu0 + j, 0], u[b, iu0 + j, 1]  # scalars, not views: no array made per sample
+                y0, y1 = y[b, iy0 + j, 0], y[b, iy0 + j, 1]
                 # -- time update (Algorithm 1 step 3): Euler model and its Jacobian (D3, Eqs. 16-19) --
                 q1, q2, w1, w2 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
                 r1, r2 = (x[b, 4], x[b, 5]) if augmented else (0.0, 0.0)
                 acc1, acc2, dq, dw, dr = _acc_terms(
-                    w1, w2, ub[0], ub[1], r1, r2, math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2),
+                    w1, w2, u0, u1, r1, r2, math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2),
                     math.sin(q1 + q2), math.cos(q1 + q2), consts,
                 )
                 xp[0] = q1 + Te * w1
@@ -297,7 +297,7 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
                         Pp[r, c] = FPFt[r, c] + Q[b, r, c]
                 guard_r[b] = False
                 guard_q[b] = False
-                if not (yb[0] == yb[0] and yb[1] == yb[1]):  # dropout: predict only (no update, no adaptation)
+                if not (y0 == y0 and y1 == y1):  # dropout: predict only (no update, no adaptation)
                     for r in range(n):
                         x[b, r] = xp[r]
                         for c in range(n):
@@ -310,8 +310,8 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
                     s10, s11 = Pp[1, 0] + R[b, 1, 0], Pp[1, 1] + R[b, 1, 1]
                     det = s00 * s11 - s01 * s10
                     i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det  # adj(S)/det(S)
-                    xi0 = yb[0] - xp[0]  # innovation ξ_k
-                    xi1 = yb[1] - xp[1]
+                    xi0 = y0 - xp[0]  # innovation ξ_k
+                    xi1 = y1 - xp[1]
                     nis[b] = xi0 * (i00 * xi0 + i01 * xi1) + xi1 * (i10 * xi0 + i11 * xi1)  # ξᵀ S⁻¹ ξ
                     for r in range(n):
                         K[r, 0] = Pp[r, 0] * i00 + Pp[r, 1] * i10
