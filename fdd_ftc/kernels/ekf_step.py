@@ -208,27 +208,8 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
     ``k0 + j``; ``fcfg`` = [arm constants (5), Te, τ, eig floor R̂, eig floor Q̂, floor R̂ (2), floor Q̂ (n)],
     ``icfg`` = [augmented, adaptive, adapt R̂, adapt Q̂, guard, trigger, shaped], ``gtab[i]`` = Γ_i,
     ``fixed`` = [Q̂0, mask] (2, n, n); ``out`` (B, ·, width) receives row ``io0 + j``, or has no rows.
-
-    The body is compiled once per state size of the arm's filters (n = 6 augmented, 4 plain) with n a constant,
-    so the compiler can unroll the n x n loops; the operations and their order are the same for every n.
     """
-    n = x.shape[1]
-    if n == 6:
-        _ekf_steps(6, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
-                   u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0)
-    elif n == 4:
-        _ekf_steps(4, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
-                   u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0)
-    else:
-        _ekf_steps(n, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
-                   u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _ekf_steps(n, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
-               u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0):
-    """The body of :func:`ekf_steps` for n states (inlined there with n a constant)."""
-    B = x.shape[0]
+    B, n = x.shape[0], x.shape[1]
     consts = fcfg[0:5]
     Te, tau, eig_r, eig_q = fcfg[F_TE], fcfg[F_TAU], fcfg[F_EIG_R], fcfg[F_EIG_Q]
     floor_r = fcfg[F_FLOOR_R:F_FLOOR_R + 2]
