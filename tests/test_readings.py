@@ -154,7 +154,8 @@ def test_study_cells_in_worker_processes_equal_cells_in_process(tmp_path):
 
     work = [(Reading.parse("b=0.95"), "one axis", "e1"), (Reading.parse("ntsc_phi=0.1"), "one axis", "e4")]
     ctx = RunContext(profile="quick", jobs=2)
-    remote = _judge_all(ctx, work, str(tmp_path))  # no tuned gains handed on: the worker's E4 tunes them itself
+    remote, seconds = _judge_all(ctx, work, str(tmp_path))  # no tuned gains handed on: the worker's E4 tunes them itself
+    assert len(seconds) == len(work) and all(s > 0 for s in seconds)  # each cell's wall time, for timings.md
     local = [_claims(RunContext(profile="quick"), eid, r, str(tmp_path)) for r, _, eid in work]
     for got, want in zip(remote, local):
         assert [c.id for c in got] == [c.id for c in want]
