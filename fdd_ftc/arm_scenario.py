@@ -37,7 +37,6 @@ limits (D5 generalised: ``|u_i| <= tau_max_i``).
 from __future__ import annotations
 
 import functools
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -205,11 +204,7 @@ class ArmScenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "ArmScenario":
-        text = validate.read_text_file(path, "scenario file")
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("scenario file", str(path), f"is not valid TOML ({exc})") from None
+        data = validate.read_toml_file(path, "scenario file")
         try:
             return cls.from_dict(data)
         except ConfigError as exc:
@@ -220,8 +215,8 @@ def names_a_robot(path) -> bool:
     """Does the TOML scenario file ``path`` name an n-joint arm (``[arm] robot = ...`` or ``urdf = ...``)? A file
     that cannot be read or parsed answers False (the 2-DoF loader then reports the error)."""
     try:
-        data = tomllib.loads(validate.read_text_file(path, "scenario file"))
-    except (ConfigError, tomllib.TOMLDecodeError, RecursionError):
+        data = validate.read_toml_file(path, "scenario file")
+    except ConfigError:
         return False
     arm = data.get("arm")
     return isinstance(arm, dict) and any(k in arm for k in ARM_KEYS)

@@ -53,7 +53,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import tomllib
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 
@@ -375,13 +374,7 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
         """Load a TOML scenario (UTF-8, a byte-order mark allowed); errors name the file and the entry."""
-        text = validate.read_text_file(path, "scenario file")
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("scenario file", str(path), f"is not valid TOML ({exc})") from None
-        except RecursionError:
-            raise ConfigError("scenario file", str(path), "is not valid TOML (nested too deeply)") from None
+        data = validate.read_toml_file(path, "scenario file")
         try:
             return cls.from_dict(data)
         except ConfigError as exc:

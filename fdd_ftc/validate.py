@@ -239,3 +239,17 @@ def read_text_file(value, field: str, *, max_bytes: int = MAX_TEXT_FILE_BYTES) -
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ConfigError(field, str(value), f"is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
+
+
+def read_toml_file(value, field: str) -> dict:
+    """The table of the TOML file ``value`` (read as :func:`read_text_file`); ConfigError naming ``field`` and the
+    file when it is not valid TOML (nested too deeply included)."""
+    import tomllib
+
+    text = read_text_file(value, field)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(field, str(value), f"is not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ConfigError(field, str(value), "is not valid TOML (nested too deeply)") from None
