@@ -25,11 +25,14 @@ env: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/fdd-ftc reproduce all --profile $(PROFILE) --jobs $(JOBS) --out $(OUT)
 
-# the test suite, then the benchmarks in short mode: a ratio below its floor (benchmarks/floors.toml) fails
-# (pytest exits 5 when it collected no test: that is a failure too, not a pass)
+# the test suite on $(JOBS) pytest-xdist workers (a test file stays on one worker, so its module fixtures run once),
+# then the benchmarks in short mode in one process (timings must not share the cores): a ratio below its floor
+# (benchmarks/floors.toml) fails (pytest exits 5 when it collected no test: that is a failure too, not a pass)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q tests benchmarks --benchmark-max-time=0.05 --benchmark-min-rounds=3 --benchmark-disable-gc; \
-	rc=$$?; if [ $$rc -eq 5 ]; then echo "make test: no test ran" >&2; exit 1; fi; exit $$rc
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile tests; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "make test: no test ran" >&2; exit 1; fi; [ $$rc -eq 0 ] || exit $$rc; \
+	$(BIN)/python -m pytest -q benchmarks --benchmark-max-time=0.05 --benchmark-min-rounds=3 --benchmark-disable-gc; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "make test: no benchmark ran" >&2; exit 1; fi; exit $$rc
 
 # full benchmark run, results saved as JSON; bench-compare prints the change against the committed baseline
 bench: $(STAMP)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from fdd_ftc.claims import NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, claim_from_json, expression
+from fdd_ftc.experiments.registry import run_order
 
 nan = float("nan")
 
@@ -181,7 +182,10 @@ CASES["e8-generalises"] = (_all_pass, {**_all_pass, "e8-fdd-adaptive:a_aekf": [0
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory, fdd_ftc_cli):
     out = tmp_path_factory.mktemp("quick_all")
-    done = fdd_ftc_cli("reproduce", "all", "--profile", "quick", "--jobs", "2", "--out", out, "--no-progress")
+    # every experiment that judges claims; the readings study re-judges these same claims under other readings
+    # (tests/test_readings.py) and writes no claims/*.json of its own, so it is left out to save its minute
+    ids = [e.id for e in run_order() if e.id != "readings"]
+    done = fdd_ftc_cli("reproduce", *ids, "--profile", "quick", "--jobs", "2", "--out", out, "--no-progress")
     assert done.returncode == 0, done.stderr
     claims = {}
     for f in sorted((out / "claims").glob("*.json")):

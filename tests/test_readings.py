@@ -81,10 +81,10 @@ def test_a_matrix_cell_equals_the_experiment_run_by_hand(tmp_path, eid, text):
             np.testing.assert_array_equal(m.array, want[cid].measurements[name].array, err_msg=f"{cid}.{name}")
 
 
-def test_a_reading_changes_the_numbers_it_should():
+def test_a_reading_changes_the_numbers_it_should(tmp_path):
     """E4 under the printed NTSC exponent is a different controller: its claim numbers must move."""
-    a = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", LITERAL, "/tmp/fdd-ftc-test-readings")}
-    b = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", Reading.parse("ntsc_exponent=printed"), "/tmp/fdd-ftc-test-readings")}
+    a = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", LITERAL, str(tmp_path))}
+    b = {c.id: c for c in _claims(RunContext(profile="quick"), "e4", Reading.parse("ntsc_exponent=printed"), str(tmp_path))}
     moved = [cid for cid in a if any(not np.array_equal(a[cid].measurements[k].array, b[cid].measurements[k].array)
                                      for k in a[cid].measurements)]
     assert moved, "the printed exponent left every E4 number unchanged: the reading is not applied"
