@@ -32,6 +32,7 @@ class EstimatorRun:
     error: str | None = None
     seconds: float = 0.0
     where: str = ""  # the traceback's last line of the contender's code, for the report
+    n_state: int = 4  # [θ, θ̇]: 4 on the paper's arm, 2n on an n-joint arm (E8)
 
     @property
     def ok(self) -> bool:
@@ -39,11 +40,12 @@ class EstimatorRun:
 
     @property
     def states(self) -> np.ndarray:
-        return self.x_hat[:, :, :4]
+        return self.x_hat[:, :, : self.n_state]
 
     @property
     def rho_hat(self) -> np.ndarray | None:
-        return self.x_hat[:, :, 4:6] if self.x_hat is not None and self.x_hat.shape[-1] == 6 else None
+        k = self.n_state
+        return self.x_hat[:, :, k:] if self.x_hat is not None and self.x_hat.shape[-1] == k + k // 2 else None
 
     @property
     def status(self) -> str:
@@ -68,16 +70,35 @@ def run_estimator(contender, problem) -> EstimatorRun:
     except Exception as exc:
         tb = traceback.extract_tb(exc.__traceback__)
         where = f"{tb[-1].filename}:{tb[-1].lineno}" if tb else ""
-        return EstimatorRun(contender.name, None, None, error_text(exc), time.perf_counter() - start, where)
+        return EstimatorRun(contender.name, None, None, error_text(exc), time.perf_counter() - start, where, problem.n_state)
     seconds = time.perf_counter() - start
-    allowed = [(B, N, 4)] + ([(B, N, 6)] if problem.fault else [])
+    allowed = [(B, N, problem.n_state)] + ([(B, N, problem.n)] if problem.fault else [])
     if x.shape not in allowed:
         return EstimatorRun(contender.name, None, None, f"error: returned shape {x.shape}, expected "
-                            + " or ".join(str(s) for s in allowed), seconds)
+                            + " or ".join(str(s) for s in allowed), seconds, n_state=problem.n_state)
     bad = ~np.isfinite(x).all(axis=2)  # (B, N)
     first = np.argmax(bad, axis=1)
     gone = bad.any(axis=1)
     diverged = np.where(gone, problem.t[first], np.inf)
     for b in np.flatnonzero(gone):
         x[b, first[b]:] = np.nan  # as the paper's filters: a diverged run is NaN from its first bad sample on
-    return EstimatorRun(contender.name, x, diverged, None, seconds)
+    return EstimatorRun(contender.name, x, diverged, None, seconds, n_state=problem.n_state)
+
+
+class CheckedController:
+    """A contender's controller block whose torque must have the arm's shape ``(B, n)``: a wrong shape is a
+    ValueError naming both shapes (the contender's rows say it), not a broadcast deep inside the plant."""
+
+    def __init__(self, block, n: int):
+        self.block, self.n, self.batch = block, int(n), 0
+
+    def reset(self, batch: int) -> None:
+        self.batch = int(batch)
+        self.block.reset(batch)
+
+    def __call__(self, t, x, ref, rho_hat, flags):
+        out = self.block(t, x, ref, rho_hat, flags)
+        shape = np.shape(getattr(out, "u", None))
+        if shape != (self.batch, self.n):
+            raise ValueError(f"controller returned u of shape {shape}, expected {(self.batch, self.n)} ({self.n} joints)")
+        return out

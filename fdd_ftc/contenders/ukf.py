@@ -10,7 +10,8 @@ predicted covariance stays a positive sum); the square root of ``(n + λ) P`` is
 round-off negative eigenvalues clipped to 0 (:func:`psd_sqrt`) instead of filterpy's Cholesky factor, which
 fails at the second sample under the paper's ``Q̂ = R̂ = 1e-20`` (P's eigenvalues span 1e-20 .. 1, beyond double
 precision); P is symmetrised after each step. A run whose estimate becomes non-finite is diverged from that
-sample on (NaN), not an error of the contender. filterpy evaluates ``fx`` once per sigma point; :class:`BatchedUKF` evaluates all 2n + 1 in one
+sample on (NaN), not an error of the contender. Nothing here is 2-DoF-specific: on an n-joint arm (E8)
+``problem.model`` is that arm's Euler map and the filter has 2n (3n with ρ) states and n encoders (D37). filterpy evaluates ``fx`` once per sigma point; :class:`BatchedUKF` evaluates all 2n + 1 in one
 call of the model's batched ``predict`` (the same arithmetic, one numpy call instead of 2n + 1).
 """
 

@@ -76,6 +76,7 @@ from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, div
                      ntsc_gains, usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
 from .roc_report import roc_claims, roc_results, roc_table
+from ..contenders.estimators import estimator_runs, usable, with_status_rows
 
 TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (claims; 1 rad reference amplitude)
 
@@ -364,6 +365,37 @@ def contender_findings(csims: dict, wm: dict, wins, gone: dict) -> list:
     return out
 
 
+def contender_rocs(ctx, base_run: SimResult, sc: Scenario, base: str, filter_reading: dict, events, startup: float):
+    """Issue 16, D36: every estimator contender on ``base``'s recorded closed loop (its applied torque and encoder
+    readings, the A-AEKF's assumed covariances and start): ``(runs, {name: ROCResult}, findings)``. The ROC is the
+    one of the paper's in-loop filter (same runs, events, start-up), at the paper's Th; a contender that returns no
+    ρ̂ or fails is its status line."""
+    from ..contenders.report import status_findings
+
+    settings = filter_settings(sc, filter_reading)
+    cruns = estimator_runs(ctx, "e5", base_run, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0), fault=True)
+    faulty = {n: r for n, r in usable(cruns).items() if r.rho_hat is not None}
+    crocs = roc_results(base_run.t, {n: r.rho_hat for n, r in faulty.items()}, base_run.rho, events, seed=ctx.base_seed,
+                        fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in faulty}, startup=startup)
+    findings = []
+    for n, r in cruns.items():
+        if not r.ok or (r.ok and np.isfinite(r.diverged_at).any()):
+            findings += status_findings("e5", "e5-roc-auc", {n: r.status})
+        elif r.rho_hat is None:
+            findings += status_findings("e5", "e5-roc-auc", {n: "no fault estimate (returns the states only): not judged"})
+    return cruns, crocs, findings
+
+
+def _roc_findings(rocs: dict, crocs: dict, events, name: str, base: str, Te: float) -> list:
+    """E5's equal-FAR claims with the contender as the candidate against the paper's in-loop filter (D33, D36)."""
+    from ..contenders.report import Finding
+
+    return [Finding("e5", c.id, name, base, f"the claim with the contender (replayed on {base}'s loop) as candidate "
+                    f"against {base}'s A-AEKF", c.verdict, "-", c.evidence if len(c.evidence) <= 300 else c.evidence[:299] + "…",
+                    "better" if c.reproduced else "not better")
+            for c in roc_claims("e5", {**rocs, **crocs}, events, candidate=name, baseline=base, where="closed loop", Te=Te)]
+
+
 @experiment("e5", title="closed-loop active FTC: A-AEKF + decision + NTSC-FTC", reproduces="Sec. II-D, Fig. 1")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
@@ -447,17 +479,26 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     claims = _claims(wm, wins, names, seeds, fdd)
     # threshold-free diagnosis in the loop (issue 18): every variant whose controller reads a filter's ρ̂ and flags
+    cruns = {}
     if fdd:
         r0 = res[next(iter(fdd))]
         rocs = roc_results(r0.t, {n: res[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
                            fixed={n: _fixed_points(thresholds.get(VARIANTS[n].fdd, PAPER_THRESHOLDS)) for n in fdd},
                            startup=prof["transient"])
-        tables.append(roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",
-                                rocs, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient). "
-                                                    f"Decision in the loop: {th_note}."))
+        # estimator contenders (issue 16, D36): replayed on the paper scheme's loop data, judged as its filter is
+        base = "ntsc_ftc" if "ntsc_ftc" in fdd else next(iter(fdd))
+        cruns, crocs, cfind = contender_rocs(ctx, res[base], sc, base, filter_reading, events, prof["transient"])
+        findings += cfind
+        roc = roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",
+                        {**rocs, **crocs}, events, notes=f"Start-up window {prof['transient']:g} s (the profile's transient). "
+                                                         f"Decision in the loop: {th_note}." + (
+                            f" Contender estimators replayed on {base}'s recorded loop (its torque and encoder readings; "
+                            "their ρ̂ does not act on the loop, D36)." if cruns else ""))
+        tables.append(with_status_rows(roc, cruns, "estimator"))
         if "ntsc_ftc" in rocs and "ntsc_ftc_aekf" in rocs:  # paper profile: the scheme with either filter
             claims += roc_claims("e5", rocs, events, candidate="ntsc_ftc", baseline="ntsc_ftc_aekf", where="closed loop",
                                  Te=sc.Te)
+        findings += [f for name in crocs for f in _roc_findings(rocs, crocs, events, name, base, sc.Te)]
 
     path = ctx.rrd_path("e5")
     with Recording(path, "e5", seed=seeds[0], properties=ctx.recording_properties) as rec:
@@ -470,6 +511,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         for n, r in csims.items():
             if not isinstance(r, str):
                 _log(rec, n, r)
+        for n, r in usable(cruns).items():  # an estimator contender's ρ̂ on the replayed loop (D36)
+            if r.rho_hat is not None:
+                rec.series(f"fdd/{n}", t, r.rho_hat[0], ("rho_hat1", "rho_hat2"))
         rec.fault_markers("fault/true", sc.faults)
         times, texts = fault_events(sc)
         if "ntsc_ftc" in res and res["ntsc_ftc"].flags is not None:
@@ -483,6 +527,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         rec.blueprint(blueprint(names))
     from ..figures import active_ftc
 
-    figures = {} if ctx.study else {"e5_active_ftc": active_ftc(res, sc.faults)}
+    loops = {**res, **{n: r for n, r in csims.items() if not isinstance(r, str)}}  # contenders under their own name
+    figures = {} if ctx.study else {"e5_active_ftc": active_ftc(loops, sc.faults)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, inputs={"NTSC gains": gains_source},
                             figures=figures, contenders=findings)

@@ -118,44 +118,61 @@ def _mask(t, H, lo, hi):
 # -- the parts -------------------------------------------------------------------------------------------------
 
 
+def state_rmse(x_hat: np.ndarray, rec, H: float) -> np.ndarray:
+    """(S, 2n) RMSE per state of the estimate ``x_hat`` (S, N, >= 2n) after the start-up; NaN where it diverged."""
+    after = rec.t >= STARTUP * H
+    n2 = rec.x.shape[-1]
+    err = x_hat[:, after, :n2] - rec.x[:, after]
+    return np.sqrt(np.mean(err**2, axis=1))
+
+
 def _estimation(ctx, sc_free, seeds, rec_free):
-    H, t = sc_free.horizon, rec_free.t
-    after = t >= STARTUP * H
     out, rmse = {}, {}
     for name in ("ekf", "a_ekf"):
-        res = run_filter(_filter(name, sc_free, ctx).build(), rec_free.u_applied, rec_free.y, Te=sc_free.Te, t=t)
-        err = res.x_hat[:, after, : 2 * sc_free.n] - rec_free.x[:, after]
-        rmse[name] = np.sqrt(np.mean(err**2, axis=1))  # (S, 2n); NaN where a filter diverged
+        res = run_filter(_filter(name, sc_free, ctx).build(), rec_free.u_applied, rec_free.y, Te=sc_free.Te, t=rec_free.t)
+        rmse[name] = state_rmse(res.x_hat, rec_free, sc_free.horizon)
         out[name] = res
     return out, rmse
 
 
-def _fdd(ctx, sc, seeds, rec, thresholds):
+def fdd_metrics(sc, rec, rho_hat, thresholds) -> tuple[np.ndarray, dict]:
+    """``(flags, metrics)`` of one fault estimate ρ̂ (S, N, n) on the faulty record at ``thresholds`` (Eq. 20)."""
     H, t = sc.horizon, rec.t
     events = events_from_scenario(sc)
+    flags = ThresholdDecision(thresholds, n_actuators=sc.n)(rho_hat)
+    m = event_metrics(t, flags, rho_hat, rec.rho, events, startup=STARTUP * H, settle=0.05 * H)
+    m["false_alarm"] = false_alarm_time(t, flags, rec.rho, startup=STARTUP * H, settle=0.05 * H)
+    m["rho_rmse"] = rho_rmse_steady(t, rho_hat, rec.rho, startup=STARTUP * H, settle=0.05 * H)
+    m["labels"] = [e.label for e in events]
+    return flags, m
+
+
+def _fdd(ctx, sc, seeds, rec, thresholds):
     out = {}
     for name in ("aekf", "a_aekf"):
-        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=t)
-        flags = ThresholdDecision(thresholds[name], n_actuators=sc.n)(res.rho_hat)
-        m = event_metrics(t, flags, res.rho_hat, rec.rho, events, startup=STARTUP * H, settle=0.05 * H)
-        m["false_alarm"] = false_alarm_time(t, flags, rec.rho, startup=STARTUP * H, settle=0.05 * H)
-        m["rho_rmse"] = rho_rmse_steady(t, res.rho_hat, rec.rho, startup=STARTUP * H, settle=0.05 * H)
-        m["labels"] = [e.label for e in events]
+        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
+        flags, m = fdd_metrics(sc, rec, res.rho_hat, thresholds[name])
         out[name] = (res, flags, m)
     return out
 
 
+def calibrated(t, rho_hat, name: str, horizon: float) -> tuple[float, ...]:
+    """D12 thresholds from fault-free ρ̂ (S, N, n); an uncalibrated (non-finite) one never flags."""
+    cal = thresholds_from_residuals(t, rho_hat, name=name, startup=STARTUP * horizon, margin=DEFAULT_MARGIN)
+    return tuple(v if np.isfinite(v) else 1e300 for v in cal.thresholds)
+
+
 def _calibrate(ctx, prof, horizon):
-    """D12 thresholds per augmented filter from fault-free computed-torque runs on disjoint seeds."""
+    """D12 thresholds per augmented filter from fault-free computed-torque runs on disjoint seeds; also the
+    calibration record (a contender is calibrated on it too, D36)."""
     cal_seeds = [1000 + ctx.base_seed + i for i in range(prof["cal_seeds"])]
     sc = e8_scenario(horizon, cal_seeds, faults=False)
     rec = simulate_arm(sc, ComputedTorque(arm=sc.arm))
     out = {}
     for name in ("aekf", "a_aekf"):
         res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
-        cal = thresholds_from_residuals(rec.t, res.rho_hat, name=name, startup=STARTUP * horizon, margin=DEFAULT_MARGIN)
-        out[name] = tuple(v if np.isfinite(v) else 1e300 for v in cal.thresholds)  # uncalibrated: never flags
-    return out, cal_seeds
+        out[name] = calibrated(rec.t, res.rho_hat, name, horizon)
+    return out, cal_seeds, (sc, rec)
 
 
 def _ntsc_gains(ctx) -> NTSCGains:
@@ -190,7 +207,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     rec_free = simulate_arm(sc_free, ct)
     rec_fault = simulate_arm(sc, ct)
     est, est_rmse = _estimation(ctx, sc_free, seeds, rec_free)
-    thresholds, cal_seeds = _calibrate(ctx, prof, H)
+    thresholds, cal_seeds, cal_run = _calibrate(ctx, prof, H)
     fdd = _fdd(ctx, sc, seeds, rec_fault, thresholds)
 
     # control: SMC vs NTSC on the true state, fault-free
@@ -212,14 +229,49 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     tables = _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains)
     claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
+    # contenders (issue 16, D36, D37): the same records, seeds and criteria; rows after the paper's methods
+    from .e8_contenders import run_contenders
+
+    cont = run_contenders(ctx, sc, sc_free, rec_free, rec_fault, cal_run, est_rmse, fdd, ctrl, u_ref_tv)
+    tables = cont.tables(tables)
     path = ctx.rrd_path("e8")
-    _record(ctx, path, sc, rec_fault, fdd, loop)
+    _record(ctx, path, sc, rec_fault, fdd, loop, cont.fdd)
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds,
                             inputs={"arm": f"{ROBOT} (example-robot-data URDF through pinocchio)",
-                                    "calibration seeds": ", ".join(map(str, cal_seeds))})
+                                    "calibration seeds": ", ".join(map(str, cal_seeds))}, contenders=cont.findings)
 
 
 # -- tables ----------------------------------------------------------------------------------------------------
+
+
+def estimation_rows(name: str, labels, rmse: np.ndarray, diverged) -> list[dict]:
+    return [{"filter": name, "state": lab, **summarise(rmse[:, j], diverged)} for j, lab in enumerate(labels)]
+
+
+def fdd_rows(name: str, n: int, m: dict, diverged) -> list[dict]:
+    rows = []
+    for e, lab in enumerate(m["labels"]):
+        rows.append({"filter": name, "quantity": f"event {lab}: detected share", **summarise(m["detected"][:, e].astype(float), diverged)})
+        rows.append({"filter": name, "quantity": f"event {lab}: isolated share", **summarise(m["isolated"][:, e].astype(float), diverged)})
+        rows.append({"filter": name, "quantity": f"event {lab}: detection delay [s]", **summarise(m["delay"][:, e], diverged)})
+    for j in range(n):
+        rows.append({"filter": name, "quantity": f"false-alarm time ρ{j + 1} [s]", **summarise(m["false_alarm"][:, j], diverged)})
+        rows.append({"filter": name, "quantity": f"ρ̂{j + 1} RMSE (steady windows)", **summarise(m["rho_rmse"][:, j], diverged)})
+    return rows
+
+
+def control_measures(r, H: float, u_ref_tv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(RMSE, torque TV / u_ref's)`` (S, n) of a fault-free control run after the start-up (E4's measures)."""
+    after = r.t >= STARTUP * H
+    return M.rmse(r.error[:, after]), M.chattering_index(r.u_applied[:, after]) / u_ref_tv
+
+
+def control_rows(name: str, n: int, rm: np.ndarray, tv: np.ndarray, diverged) -> list[dict]:
+    rows = []
+    for j in range(n):
+        rows.append({"controller": name, "joint": j + 1, "quantity": "RMSE after start-up [rad]", **summarise(rm[:, j], diverged)})
+        rows.append({"controller": name, "joint": j + 1, "quantity": "torque TV / u_ref's", **summarise(tv[:, j], diverged)})
+    return rows
 
 
 def _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains):
@@ -233,27 +285,9 @@ def _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv
                   "; ".join(f"{f.kind} ρ = {f.magnitude:g} from {f.start:g} s" + (f" to {f.end:g} s" if f.end else "")
                             for f in sc.faults if f.actuator == j + 1) for j in range(n)],
     })
-    rows = []
-    for name in ("ekf", "a_ekf"):
-        for j, lab in enumerate(labels):
-            rows.append({"filter": name, "state": lab, **summarise(est_rmse[name][:, j], est[name].diverged_at)})
-    rows_fdd = []
-    for name, (res, flags, m) in fdd.items():
-        for e, lab in enumerate(m["labels"]):
-            rows_fdd.append({"filter": name, "quantity": f"event {lab}: detected share", **summarise(m["detected"][:, e].astype(float), res.diverged_at)})
-            rows_fdd.append({"filter": name, "quantity": f"event {lab}: isolated share", **summarise(m["isolated"][:, e].astype(float), res.diverged_at)})
-            rows_fdd.append({"filter": name, "quantity": f"event {lab}: detection delay [s]", **summarise(m["delay"][:, e], res.diverged_at)})
-        for j in range(n):
-            rows_fdd.append({"filter": name, "quantity": f"false-alarm time ρ{j + 1} [s]", **summarise(m["false_alarm"][:, j], res.diverged_at)})
-            rows_fdd.append({"filter": name, "quantity": f"ρ̂{j + 1} RMSE (steady windows)", **summarise(m["rho_rmse"][:, j], res.diverged_at)})
-    after = lambda r: r.t >= STARTUP * H
-    rows_c = []
-    for c, r in ctrl.items():
-        e = r.error[:, after(r)]
-        rm, tv = M.rmse(e), M.chattering_index(r.u_applied[:, after(r)]) / u_ref_tv
-        for j in range(n):
-            rows_c.append({"controller": c, "joint": j + 1, "quantity": "RMSE after start-up [rad]", **summarise(rm[:, j], r.diverged_at)})
-            rows_c.append({"controller": c, "joint": j + 1, "quantity": "torque TV / u_ref's", **summarise(tv[:, j], r.diverged_at)})
+    rows = [row for name in ("ekf", "a_ekf") for row in estimation_rows(name, labels, est_rmse[name], est[name].diverged_at)]
+    rows_fdd = [row for name, (res, flags, m) in fdd.items() for row in fdd_rows(name, n, m, res.diverged_at)]
+    rows_c = [row for c, r in ctrl.items() for row in control_rows(c, n, *control_measures(r, H, u_ref_tv), r.diverged_at)]
     rows_l = []
     for v, r in loop.items():
         wr = _windows_rmse(r, H)
@@ -327,9 +361,9 @@ def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
         "ρ̂ RMSE on the steady windows, actuators " + ", ".join(str(j + 1) for j in faulted) + ": A-AEKF {a_aekf} vs AEKF {aekf}",
     ))
     # control (E4's criteria)
-    after = lambda r: r.t >= STARTUP * H
-    rm = {c: M.rmse(r.error[:, after(r)]) for c, r in ctrl.items()}
-    tv = {c: M.chattering_index(r.u_applied[:, after(r)]) / u_ref_tv for c, r in ctrl.items()}
+    rm, tv = {}, {}
+    for c, r in ctrl.items():
+        rm[c], tv[c] = control_measures(r, H, u_ref_tv)
     claims.append(Claim(
         "e8-ntsc-vs-smc", "UR5: NTSC tracks more accurately than SMC and is chattering-free where SMC chatters (E4's claims)",
         {"ntsc": Measurement(rm["ntsc"].mean(0), "NTSC mean RMSE after the start-up", "rad"),
@@ -397,12 +431,13 @@ def _prefixed(c, prefix: str):
 # -- recording -------------------------------------------------------------------------------------------------
 
 
-def _record(ctx, path, sc, rec_fault, fdd, loop) -> None:
+def _record(ctx, path, sc, rec_fault, fdd, loop, contender_fdd=None) -> None:
     n, t = sc.n, rec_fault.t
     with Recording(path, "e8", seed=int(sc.seeds[0]), properties=ctx.recording_properties) as rec:
         for j in range(n):
             rec.scalars(f"fault/true/rho{j + 1}", t, rec_fault.rho[:, j])
-        for name, (res, flags, _) in fdd.items():
+        # the paper's filters, then the fault-estimating contenders under their own name (issue 16)
+        for name, (res, flags, _) in {**fdd, **(contender_fdd or {})}.items():
             for j in range(n):
                 rec.scalars(f"fdd/{name}/rho_hat{j + 1}", t, res.rho_hat[0, :, j], method=name)
                 rec.scalars(f"fdd/{name}/flag{j + 1}", t, flags[0, :, j].astype(float), method=name)
