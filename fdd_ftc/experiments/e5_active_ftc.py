@@ -370,6 +370,7 @@ def contender_rocs(ctx, base_run: SimResult, sc: Scenario, base: str, filter_rea
     readings, the A-AEKF's assumed covariances and start): ``(runs, {name: ROCResult}, findings)``. The ROC is the
     one of the paper's in-loop filter (same runs, events, start-up), at the paper's Th; a contender that returns no
     ρ̂ or fails is its status line."""
+    from ..contenders.outcome import EstimatorRun
     from ..contenders.report import status_findings
 
     settings = filter_settings(sc, filter_reading)
@@ -379,10 +380,11 @@ def contender_rocs(ctx, base_run: SimResult, sc: Scenario, base: str, filter_rea
                         fixed={n: {"paper Th": PAPER_THRESHOLDS} for n in faulty}, startup=startup)
     findings = []
     for n, r in cruns.items():
-        if not r.ok or (r.ok and np.isfinite(r.diverged_at).any()):
+        if not r.ok or np.isfinite(r.diverged_at).any():
             findings += status_findings("e5", "e5-roc-auc", {n: r.status})
-        elif r.rho_hat is None:
-            findings += status_findings("e5", "e5-roc-auc", {n: "no fault estimate (returns the states only): not judged"})
+        elif r.rho_hat is None:  # its ROC row says so, as an error row would
+            cruns[n] = EstimatorRun(n, None, None, "no fault estimate (returns the states only): not judged", r.seconds)
+            findings += status_findings("e5", "e5-roc-auc", {n: cruns[n].status})
     return cruns, crocs, findings
 
 
