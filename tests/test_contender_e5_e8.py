@@ -147,3 +147,17 @@ def test_e8_mirror_rows_equal_the_paper_filters_and_failures_are_rows(e8):
     claims = {f.claim for f in res.contenders if f.contender in ("mirror", "computed_torque") and f.measure != "run status"}
     assert claims == {"e8-estimation", "e8-fdd", "e8-fdd-adaptive", "e8-ntsc-vs-smc"}
     assert "controller returned u of shape" in (out / "tables" / "contenders.md").read_text()
+
+
+@pytest.mark.parametrize("augmented", [False, True])
+def test_the_ukfs_state_map_on_the_ur5_is_the_filters_euler_map(augmented):
+    from fdd_ftc.arm.euler_model import EulerModel
+    from fdd_ftc.contenders.ukf import state_map
+    from fdd_ftc.experiments.e8_ur5 import e8_scenario
+
+    sc = e8_scenario(0.01, (0,))
+    model = EulerModel(arm=sc.arm, Te=sc.Te, augmented=augmented)
+    rng = np.random.default_rng(3)
+    X = np.concatenate([rng.normal(0, 0.5, (7, 12)), rng.uniform(0, 0.9, (7, 6 * augmented))], axis=1)
+    U = rng.normal(0, 20, (7, 6))
+    np.testing.assert_allclose(state_map(model)(X, U), model.predict(X, U)[0], rtol=1e-12, atol=1e-12)

@@ -46,6 +46,28 @@ class BatchedUKF(UnscentedKalmanFilter):
         self.sigmas_f[:] = self._fx_batch(sigmas, **fx_args)
 
 
+def state_map(model):
+    """``f(X (k, n), U (k, p)) -> X_next (k, n)``: the model's one-step map without its Jacobian (the UKF needs
+    none). On an n-joint `EulerModel` it is ``x + Te [θ̇, θ̈(x, u; ρ)]`` (D3, Eqs. 17-19, the map of
+    `fdd_ftc.arm.model.euler_map`) from the arm's forward dynamics alone, since the derivatives euler_map also
+    computes are most of a predict's cost on the UR5 (D37); on any other model its ``predict``."""
+    from ..arm.euler_model import EulerModel
+    from ..arm.model import state_derivative
+
+    if not isinstance(model, EulerModel):
+        return lambda X, U: model.predict(X, U)[0]
+    arm, Te, m2 = model.arm, model.Te, 2 * model.arm.n
+
+    def f(X, U):
+        x = X[:, :m2]
+        if not model.augmented:
+            return x + Te * state_derivative(arm, x, U)
+        rho = X[:, m2:]
+        return np.concatenate([x + Te * state_derivative(arm, x, U, rho), rho], axis=-1)  # ρ_{k+1} = ρ_k (Eq. 17)
+
+    return f
+
+
 def run_ukf(model, u: np.ndarray, y: np.ndarray, *, Q, R, P0=1.0, x0=None, t=None) -> np.ndarray:
     """filterpy's UKF over recorded ``u`` (B, N, p), ``y`` (B, N, m), run by run; returns x̂ (B, N, n).
 
@@ -60,8 +82,10 @@ def run_ukf(model, u: np.ndarray, y: np.ndarray, *, Q, R, P0=1.0, x0=None, t=Non
     B, N = y.shape[:2]
     out = np.full((B, N, n), np.nan)
 
+    step = state_map(model)
+
     def fx_batch(sigmas, u):
-        return model.predict(sigmas, np.broadcast_to(u, (sigmas.shape[0], u.size)))[0]
+        return step(sigmas, np.broadcast_to(u, (sigmas.shape[0], u.size)))
 
     for b in range(B):
         f = BatchedUKF(fx_batch=fx_batch, dim_x=n, dim_z=m, dt=getattr(model, "Te", 1.0), hx=lambda x: x[:m],

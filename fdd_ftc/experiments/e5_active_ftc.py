@@ -37,6 +37,10 @@ fault's effect is seen before and after it. A second table gives the in-loop FDD
 the loop (``e5_fdd_roc``, :mod:`fdd_ftc.experiments.roc_report`; claims ``e5-roc-*`` when both ``ntsc_ftc`` and
 ``ntsc_ftc_aekf`` run, i.e. in the paper profile).
 
+Contenders (issue 16): a controller contender runs in ``ntsc_ftc``'s place (A-AEKF estimate, ρ̂ and flags) and
+appears in the tables, the figure and the recording under its name; an estimator contender is replayed on
+``ntsc_ftc``'s recorded loop and gets ROC rows beside it, judged by the same equal-FAR claims (D36).
+
 Profiles: ``paper`` is the set-up above, 20 s, 10 seeds. ``quick`` (a smoke test, not the paper's set-up)
 compresses the schedule to fit a 20 s budget: horizon 4 s, start-up 1 s, ρ2 = 0.4 on [2, 3.5) s, ρ1 = 0.7 from
 3 s, 2 seeds,

@@ -32,9 +32,13 @@ Windows (fractions of H): start-up [0, 0.1), fault-free [0.1, 0.3), ρ3 only [0.
 ρ2 only [0.8, 1]. Claims as data, criteria those of E1/E3/E4/E5 (constants restated here; no experiment
 imports another), and ``e8-generalises``: all of them at once.
 
+Contenders (issue 16, `fdd_ftc.experiments.e8_contenders`, D36, D37): estimator contenders on the same records
+(rows in ``e8_estimation``, ``e8_fdd``, their D12 thresholds in ``e8_setup``), controller contenders in the control
+part (``e8_control``); a contender that cannot run on the UR5 is its rows' error text.
+
 Recording ``e8.rrd``: ``arm/<variant>`` the arm in 3-D (base, joint origins and tool0 from pinocchio's
 forward kinematics as a line strip, 50 Hz; ``arm/reference`` on θd), ``fault/true/rho<i>``,
-``fdd/<filter>/rho_hat<i>``, ``fdd/<filter>/flag<i>``, ``tracking/<variant>/e<i>``, ``control/<variant>/u<i>``
+``fdd/<filter>/rho_hat<i>``, ``fdd/<filter>/flag<i>`` (also of a fault-estimating contender), ``tracking/<variant>/e<i>``, ``control/<variant>/u<i>``
 (seed 0).
 """
 
