@@ -161,3 +161,34 @@ def test_the_ukfs_state_map_on_the_ur5_is_the_filters_euler_map(augmented):
     X = np.concatenate([rng.normal(0, 0.5, (7, 12)), rng.uniform(0, 0.9, (7, 6 * augmented))], axis=1)
     U = rng.normal(0, 20, (7, 6))
     np.testing.assert_allclose(state_map(model)(X, U), model.predict(X, U)[0], rtol=1e-12, atol=1e-12)
+
+
+def test_on_the_ur5_the_ukf_agrees_with_the_ekf_in_the_linear_limit():
+    """The shipped UKF needs no 2-DoF model (D37): on the UR5's Euler map, small angles (gravity compensated), tiny
+    noise and P0 = 1e-4 (test_contender_ukf's linear limit on 6 joints), it agrees with the n-joint EKF far below
+    the EKF's own error."""
+    from fdd_ftc.arm.euler_model import EulerModel
+    from fdd_ftc.contenders.protocols import EstimationProblem
+    from fdd_ftc.contenders.ukf import UKFContender
+    from fdd_ftc.experiments.e8_ur5 import e8_scenario
+
+    arm, Te, N = e8_scenario(0.01, (0,)).arm, 1e-3, 400
+    model, rng = EulerModel(arm=arm, Te=Te), np.random.default_rng(1)
+    x = np.zeros((1, N, 12))
+    x[:, 0, :6] = 0.01 * rng.choice([-1.0, 1.0], 6)
+    u = np.zeros((1, N, 6))
+    for k in range(N - 1):
+        u[:, k] = arm.gravity(x[:, k, :6]) + 1e-3 * rng.normal(size=(1, 6))
+        x[:, k + 1] = model.predict(x[:, k], u[:, k])[0]
+        x[:, k + 1, 6:] += 1e-6 * rng.normal(size=(1, 6))
+    y = x[:, :, :6] + 1e-5 * rng.normal(size=(1, N, 6))
+    assert np.abs(x[..., :6]).max() < 0.02  # the premise: small angles
+    Q, R = [1e-14] * 6 + [1e-12] * 6, 1e-10
+    p = EstimationProblem(u, y, np.arange(N) * Te, Te, Q0=Q, R0=R, P0=1e-4, arm=arm)
+    assert p.model.n == 12 and p.n_state == 12
+    xu = UKFContender().estimate(p)
+    cfg = FilterConfig(name="ekf", Te=Te, arm=arm, x0=(0.0,) * 12, Q0=Q, R0=R, P0=1e-4)
+    xe = run_filter(cfg.build(), u, y, Te=Te).x_hat
+    diff = np.abs(xu - xe).max(axis=(0, 1))
+    ekf_err = np.abs(xe - x)[:, 200:].max(axis=(0, 1))
+    assert np.all(diff < 0.1 * ekf_err), (diff, ekf_err)
