@@ -169,3 +169,17 @@ def test_profile_contenders_is_the_paper_profile_with_both_shipped(monkeypatch, 
     (ctx,) = seen
     assert ctx.profile == "paper" and [c.name for c in ctx.contenders] == ["ukf", "cmaes"]
     assert cli.default_out("contenders", None) == cli.Path("reports") / "contenders"
+
+
+def test_a_claim_with_the_contender_as_candidate_says_better_not_better_or_not_judged():
+    from fdd_ftc.claims import Claim, Compare, Measurement
+    from fdd_ftc.contenders.report import candidate_findings
+
+    def claim(a):
+        return Claim(id="e3-roc-auc", statement="a is below b", criterion=Compare("a", "<", "b"),
+                     measurements={"a": Measurement(a), "b": Measurement(1.0)}, notes="x" * 400)
+
+    got = candidate_findings("e3", [claim(0.5), claim(2.0), claim(float("nan"))], "ukf", "a_aekf", "m")
+    assert [f.verdict for f in got] == ["better", "not better", "not judged"]
+    assert [f.contender_value for f in got] == ["REPRODUCED", "NOT REPRODUCED", "NOT JUDGED"]
+    assert all(len(f.test) == 300 and f.test.endswith("…") for f in got)

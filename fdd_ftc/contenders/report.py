@@ -89,6 +89,15 @@ def status_findings(experiment: str, claim: str, statuses: dict[str, str]) -> li
     return [Finding(experiment, claim, name, "-", "run status", "-", "-", "-", text) for name, text in statuses.items()]
 
 
+def candidate_findings(experiment: str, claims, name: str, versus: str, measure: str) -> list[Finding]:
+    """A paper claim judged with the contender as its candidate (the ROC claims of E3 and E5): the claim's verdict,
+    its evidence (cut at 300 characters) and "better" / "not better" / "not judged" (a diverged or missing number)."""
+    said = {"REPRODUCED": "better", "NOT REPRODUCED": "not better"}
+    return [Finding(experiment, c.id, name, versus, measure, c.verdict, "-",
+                    c.evidence if len(c.evidence) <= 300 else c.evidence[:299] + "…", said.get(c.verdict, "not judged"))
+            for c in claims]
+
+
 def store(out_dir: Path, experiment: str, findings: list[Finding], provenance: dict) -> list[Path]:
     """Write (or, without findings, remove) ``contenders/<experiment>.json`` and rebuild ``tables/contenders.md``."""
     out_dir = Path(out_dir)

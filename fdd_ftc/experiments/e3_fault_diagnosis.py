@@ -48,7 +48,7 @@ from .registry import ExperimentResult, RunContext, experiment
 from ..estimation.roc import roc_figure
 from .roc_report import roc_claims, roc_results, roc_table
 from ..contenders.estimators import estimator_runs, log_contenders, usable, with_status_rows
-from ..contenders.report import Finding, finite_mean, fmt as ffmt, paired_verdict, status_findings
+from ..contenders.report import Finding, candidate_findings, finite_mean, fmt as ffmt, paired_verdict, status_findings
 
 PROFILES = {
     "quick": dict(horizon=12.0, seeds=3),  # calibration runs: common.CALIBRATION_PROFILES
@@ -312,10 +312,8 @@ def contender_findings(cruns, all_metrics, rocs, crocs, events, Te: float) -> li
                 out.append(Finding("e3", "e3-aekf-fails", name, f, f"ρ̂{i + 1} RMSE on steady windows",
                                    ffmt(finite_mean(m["rho_rmse"][:, i])),
                                    ffmt(finite_mean(all_metrics[(f, "paper")]["rho_rmse"][:, i])), test, v))
-        for c in roc_claims("e3", {**rocs, **crocs}, events, candidate=name, baseline="a_aekf", Te=Te):
-            out.append(Finding("e3", c.id, name, "a_aekf", "the claim with the contender as candidate against the A-AEKF",
-                               c.verdict, "-", c.evidence if len(c.evidence) <= 300 else c.evidence[:299] + "…",
-                               "better" if c.reproduced else "not better"))
+        out += candidate_findings("e3", roc_claims("e3", {**rocs, **crocs}, events, candidate=name, baseline="a_aekf", Te=Te),
+                                  name, "a_aekf", "the claim with the contender as candidate against the A-AEKF")
         if np.isfinite(r.diverged_at).any():
             out += status_findings("e3", "e3-a-aekf-identifies", {name: r.status})
     return out

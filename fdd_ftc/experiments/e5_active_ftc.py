@@ -394,12 +394,12 @@ def contender_rocs(ctx, base_run: SimResult, sc: Scenario, base: str, filter_rea
 
 def _roc_findings(rocs: dict, crocs: dict, events, name: str, base: str, Te: float) -> list:
     """E5's equal-FAR claims with the contender as the candidate against the paper's in-loop filter (D33, D36)."""
-    from ..contenders.report import Finding
+    from ..contenders.report import candidate_findings
 
-    return [Finding("e5", c.id, name, base, f"the claim with the contender (replayed on {base}'s loop) as candidate "
-                    f"against {base}'s A-AEKF", c.verdict, "-", c.evidence if len(c.evidence) <= 300 else c.evidence[:299] + "…",
-                    "better" if c.reproduced else "not better")
-            for c in roc_claims("e5", {**rocs, **crocs}, events, candidate=name, baseline=base, where="closed loop", Te=Te)]
+    return candidate_findings("e5", roc_claims("e5", {**rocs, **crocs}, events, candidate=name, baseline=base,
+                                               where="closed loop", Te=Te),
+                              name, base, f"the claim with the contender (replayed on {base}'s loop) as candidate against "
+                                          f"{base}'s A-AEKF")
 
 
 @experiment("e5", title="closed-loop active FTC: A-AEKF + decision + NTSC-FTC", reproduces="Sec. II-D, Fig. 1")
