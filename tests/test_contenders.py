@@ -183,3 +183,20 @@ def test_a_claim_with_the_contender_as_candidate_says_better_not_better_or_not_j
     assert [f.verdict for f in got] == ["better", "not better", "not judged"]
     assert [f.contender_value for f in got] == ["REPRODUCED", "NOT REPRODUCED", "NOT JUDGED"]
     assert all(len(f.test) == 300 and f.test.endswith("…") for f in got)
+
+
+def test_status_rows_do_not_depend_on_how_long_a_contender_took():
+    """A table is a function of the code and the seeds: a contender's wall seconds stay out of it."""
+    import pandas as pd
+
+    from fdd_ftc.contenders.estimators import with_status_rows
+    from fdd_ftc.contenders.outcome import EstimatorRun
+    from fdd_ftc.reports import Table
+
+    table = Table("t", "T", pd.DataFrame({"filter": ["ekf", "ukf"], "RMSE": [1.0, 2.0]}), notes="N.")
+    x = np.zeros((1, 3, 4))
+    got = [with_status_rows(table, {"ukf": EstimatorRun("ukf", x, np.full(1, np.inf), None, s),
+                                    "bad": EstimatorRun("bad", None, None, "error: ValueError: no", s)})
+           for s in (0.1, 152.1)]
+    assert got[0].notes == got[1].notes and got[0].frame.equals(got[1].frame)
+    assert "bad: error: ValueError: no" in got[0].notes and list(got[0].frame["filter"]) == ["ekf", "ukf", "bad"]

@@ -41,8 +41,9 @@ def with_status_rows(table: Table, runs: dict[str, EstimatorRun], column: str = 
     failed = [{column: name, "contender status": r.status} for name, r in runs.items() if not r.ok]
     if failed:
         df = pd.concat([df, pd.DataFrame(failed)], ignore_index=True)
+    # no wall seconds here: a table is a function of the code and the seeds (the same seed, the same bytes)
     return Table(table.name, table.title, df, notes=table.notes + " Contender rows: " + "; ".join(
-        f"{n}: {r.status} ({r.seconds:.1f} s)" for n, r in runs.items()) + ".")
+        f"{n}: {r.status}" for n, r in runs.items()) + ".")
 
 
 def rmse_findings(experiment: str, claim_of_window: dict, t, x_true, windows: dict, paper: dict, runs) -> list[Finding]:
