@@ -12,7 +12,7 @@ STAMP  := $(VENV)/.installed
 
 export RERUN_ANALYTICS := 0
 
-.PHONY: reproduce test bench bench-compare env clean mutants
+.PHONY: reproduce test bench bench-compare env clean mutants contenders
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,10 @@ test: $(STAMP)
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "make test: no test ran" >&2; exit 1; fi; [ $$rc -eq 0 ] || exit $$rc; \
 	$(BIN)/python -m pytest -q benchmarks --benchmark-max-time=0.05 --benchmark-min-rounds=3 --benchmark-disable-gc; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "make test: no benchmark ran" >&2; exit 1; fi; exit $$rc
+
+# the paper profile with the shipped contenders (UKF, CMA-ES) beside the paper's methods, into reports/contenders/
+contenders: $(STAMP)
+	$(BIN)/fdd-ftc reproduce e1 e2 e3 e4 e5 e6 e7 e8 --profile contenders --jobs $(JOBS)
 
 # full benchmark run, results saved as JSON; bench-compare prints the change against the committed baseline
 bench: $(STAMP)
