@@ -486,7 +486,8 @@ def _fused_blocks(plant, controller, estimator, decision, sensor, process_noise,
         return None
     if any(p.startswith(("estimator/", "sensor/")) for p in patterns):
         return None
-    if estimator is not None and not (type(estimator) is AdaptiveEKF and estimator._kernel is not None):
+    if estimator is not None and not (type(estimator) is AdaptiveEKF and estimator._kernel is not None
+                                      and estimator._kernel["arm"] is None):  # the paper's arm model (ekf_steps)
         return None
     if decision is not None and type(decision) is not ThresholdDecision:
         return None

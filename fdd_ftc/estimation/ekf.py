@@ -69,10 +69,12 @@ The block follows the ``fdd_ftc.blocks.Estimator`` protocol: ``reset(batch)``, t
 per sample; the first call returns x̂0 without an update. With the augmented model (Eqs. 16-19) the same
 class is the AEKF (adaptive=False) or the A-AEKF; the last m states are then ρ.
 
-Implementation: on the arm model (:class:`ArmEulerModel`) the steps run the compiled kernel
-`fdd_ftc.kernels.ekf_step.ekf_steps` (the same arithmetic as one loop over runs, in place), unless
-``FDD_FTC_NO_NUMBA=1``; :meth:`AdaptiveEKF.step_reference` is the plain numpy definition it is tested
-against, generic in n and m, and the only path for any other model (e.g. :class:`LinearModel`).
+Implementation: on the paper's arm model (:class:`ArmEulerModel`) the steps run the compiled kernel
+`fdd_ftc.kernels.ekf_step.ekf_steps` (the same arithmetic as one loop over runs, in place); on the Euler
+model of any n-joint arm (`fdd_ftc.arm.euler_model.EulerModel`) the arm's forward-dynamics derivatives are
+computed here (pinocchio's for a URDF arm) and `fdd_ftc.kernels.ekf_step.ekf_step_arm` does the rest of the
+sample; both unless ``FDD_FTC_NO_NUMBA=1``. :meth:`AdaptiveEKF.step_reference` is the plain numpy definition
+they are tested against, generic in n and m, and the only path for any other model (e.g. :class:`LinearModel`).
 """
 
 from __future__ import annotations
@@ -85,7 +87,7 @@ import numpy as np
 from .. import kernels
 from ..blocks import EstimateOutput
 from ..errors import ConfigError
-from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_steps
+from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_step_arm, ekf_steps
 from ..params import ArmParams
 from .linalg import as_covariance, is_positive_definite, solve_each, sym
 from ..arm.euler_model import EulerModel
@@ -355,10 +357,12 @@ class AdaptiveEKF:
         self._extra_cols = tuple((k, self._cols.get(k)) for k in self.block_extras)
         self._no_out = np.empty((0, 1, self._width))
         self._kernel = None
-        if isinstance(model, ArmEulerModel):  # the compiled step covers the arm model only (kernels.ekf_step)
+        if isinstance(model, (ArmEulerModel, EulerModel)):  # the compiled steps cover the arm models (kernels.ekf_step)
             shaped = self._q_mask is not None
+            consts = model._consts if isinstance(model, ArmEulerModel) else (0.0,) * 5  # ekf_step_arm: unused
             self._kernel = dict(
-                fcfg=np.array([*model._consts, model.Te, DIVERGENCE_TOL, self._eig_r, self._eig_q, *self._floor_r,
+                arm=model.arm if isinstance(model, EulerModel) else None,  # n joints: ekf_step_arm
+                fcfg=np.array([*consts, model.Te, DIVERGENCE_TOL, self._eig_r, self._eig_q, *self._floor_r,
                                *self._floor_q]),
                 icfg=np.array([self.augmented, self.adaptive, "r" in adapt, "q" in adapt, GUARD_CODES[guard],
                                TRIGGER_CODES[guard_trigger], shaped], dtype=np.int64),
@@ -500,6 +504,21 @@ class AdaptiveEKF:
                 self.step_reference(u[:, iu0 + j], y[:, iy0 + j])
                 if out.shape[0]:
                     self._pack(out[:, io0 + j])
+            return
+        if kc["arm"] is not None:  # n joints: the arm's derivatives here (pinocchio), the filter compiled
+            arm, m = kc["arm"], self.m
+            gtab = self._gamma_table(self.k + nsteps)
+            for j in range(nsteps):
+                uj = np.ascontiguousarray(u[:, iu0 + j])
+                tau = (1.0 - self.x[:, 2 * m:]) * uj if self.augmented else uj  # (I − ρ̂) u (Eq. 16)
+                fd = arm.forward_dynamics_derivatives(self.x[:, :m], self.x[:, m:2 * m], tau)
+                self.k += 1
+                ekf_step_arm(  # every attribute updated in place
+                    self.x, self.P, self.Q, self.R, self.innovation, self.nis, self.guard_r, self.guard_q,
+                    self.guard_r_count, self.guard_q_count, self.updates, self.diverged_k,
+                    uj, np.ascontiguousarray(y[:, iy0 + j]), fd.ddq, fd.d_q, fd.d_dq, fd.minv, self.k, kc["fcfg"],
+                    kc["icfg"], gtab, kc["fixed"], out, kc["cols"], io0 + j,
+                )
             return
         ekf_steps(  # every attribute updated in place
             self.x, self.P, self.Q, self.R, self.innovation, self.nis, self.guard_r, self.guard_q,

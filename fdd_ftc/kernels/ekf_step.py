@@ -6,8 +6,15 @@ state ``x̂`` (B, n), covariance ``P`` (B, n, n), noise estimates ``Q̂`` (B, n,
 innovation (B, 2), NIS (B,), guard flags and counts, update counts and the divergence mark (B,).
 :func:`ekf_steps` runs ``nsteps`` consecutive samples of every run (run by run, so one run's state stays in
 cache); the closed-loop block calls it with one sample, ``run_filter`` with the whole record. Inside a run
-every product is an explicit loop over n <= 6 (no temporaries per run). Agrees with the numpy reference to
-round-off (``tests/test_kernels_ekf.py``).
+every product is an explicit loop (no temporaries per run). Agrees with the numpy reference to round-off
+(``tests/test_kernels_ekf.py``).
+
+Any n-joint arm (issue 13): :func:`ekf_step_arm` is one sample of the same filter on m joints (2m or 3m
+states, m encoders, R̂ m x m), given the arm's forward-dynamics derivatives computed in Python (pinocchio's
+analytic ABA derivatives on a URDF arm; ``tests/test_arm_filter_kernel.py``). Both kernels assemble the Euler
+map of their arm and call :func:`_sample`, the one compiled definition of the rest of a sample below (generic
+in m; for m = 2 the arithmetic of the 2-DoF kernel before the generalisation, operation for operation). The
+inverse of S is in closed form for m = 2, through its Cholesky factor otherwise.
 
 Sample k >= 1 for one run, given ``u_{k−1}`` and ``y_k`` (Algorithm 1; Algorithm 2 when adaptive)::
 
@@ -199,10 +206,232 @@ def _adapt(X, U, T, v, g, guard, trigger, floor, eig_floor, X0, M, shaped, Xn, W
     return fired
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _spd_inverse(S, Si, L):
+    """``Si ← S⁻¹`` for a symmetric m x m ``S``: the closed form ``adj(S)/det(S)`` for m = 2 (the 2-DoF
+    kernel's arithmetic), else through the Cholesky factor ``S = L Lᵀ`` (``Si = L⁻ᵀ L⁻¹``; a non-PD or NaN S
+    gives NaN, left to the divergence test). L is m x m scratch."""
+    m = S.shape[0]
+    if m == 2:
+        det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+        Si[0, 0], Si[0, 1], Si[1, 0], Si[1, 1] = S[1, 1] / det, -S[0, 1] / det, -S[1, 0] / det, S[0, 0] / det
+        return
+    for j in range(m):
+        s = S[j, j]
+        for l in range(j):
+            s -= L[j, l] * L[j, l]
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for l in range(j):
+                s -= L[i, l] * L[j, l]
+            L[i, j] = s / L[j, j]
+    for c in range(m):  # column c of L⁻¹ into the upper triangle of Si (forward substitution), then Si = L⁻ᵀ L⁻¹
+        for i in range(m):
+            s = 1.0 if i == c else 0.0
+            for l in range(c, i):
+                s -= L[i, l] * Si[c, l]
+            Si[c, i] = s / L[i, i] if i >= c else 0.0
+    for r in range(m):  # Si[c, i] holds (L⁻¹)[i, c]; (L⁻ᵀ L⁻¹)[r, c] = Σ_i (L⁻¹)[i, r] (L⁻¹)[i, c], i >= max(r, c)
+        for c in range(r, m):
+            s = 0.0
+            for i in range(c, m):
+                s += Si[r, i] * Si[c, i]
+            L[r, c] = s
+    for r in range(m):
+        for c in range(r, m):
+            Si[r, c] = L[r, c]
+            Si[c, r] = L[r, c]
+
+
+@njit(cache=True, error_model="numpy")
+def _scratch(n, m):
+    """The per-sample work arrays of :func:`_sample` (n states, m measurements)."""
+    return (np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n)),
+            np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((m, m)), np.empty((m, m)),
+            np.empty((m, m)), np.empty((m, m)), np.empty((m, m)), np.empty((m, m)), np.empty((n, m)),
+            np.empty((n, m)), np.empty(n), np.empty(m))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sample(b, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged, k,
+            xp, Fm, yv, fcfg, icfg, gtab, fixed, work):
+    """Sample ``k`` of run ``b`` after the time update of its state, in place (module docstring).
+
+    ``xp`` (n,) is ``x̂⁻_k = f_d(x̂⁺_{k−1}, u_{k−1})``; F is the Euler map's Jacobian ``[[I, Te I, 0], Fm,
+    [0, 0, I]]`` (D3; the ρ block only when augmented): ``Fm`` (m, n) holds its θ̇ rows, the rest is fixed
+    and the products skip its exact zeros and ones (the same sums for finite P). ``yv`` (m,) the encoders,
+    H = [I_m 0] (D4). One definition for the 2-DoF kernel and the n-joint one (:func:`ekf_step_arm`)."""
+    n, m = x.shape[1], yv.shape[0]
+    Te, tau, eig_r, eig_q = fcfg[F_TE], fcfg[F_TAU], fcfg[F_EIG_R], fcfg[F_EIG_Q]
+    floor_r = fcfg[F_FLOOR_R:F_FLOOR_R + m]
+    floor_q = fcfg[F_FLOOR_R + m:F_FLOOR_R + m + n]
+    adaptive = icfg[I_ADAPTIVE] != 0
+    adapt_r, adapt_q = adaptive and icfg[I_ADAPT_R] != 0, adaptive and icfg[I_ADAPT_Q] != 0
+    guard, trigger, shaped = icfg[I_GUARD], icfg[I_TRIGGER], icfg[I_SHAPED] != 0
+    Q0, M = fixed[0], fixed[1]
+    FP, FPFt, Pp, AP, Pn, Qn, Uq, W, S, Si, Ls, Rn, Ur, HPH, K, KR, dx, xiv = work
+    # F P Fᵀ symmetrised (D11), P⁻ = F P Fᵀ + Q̂: rows r < m are θ + Te θ̇, rows m..2m−1 are Fm, the rest ρ
+    for c in range(n):
+        for r in range(m):
+            FP[r, c] = P[b, r, c] + Te * P[b, m + r, c]
+            s = Fm[r, 0] * P[b, 0, c]
+            for l in range(1, n):
+                s += Fm[r, l] * P[b, l, c]
+            FP[m + r, c] = s
+        for r in range(2 * m, n):
+            FP[r, c] = P[b, r, c]
+    for r in range(n):
+        for c in range(m):
+            Pn[r, c] = FP[r, c] + Te * FP[r, m + c]
+            s = FP[r, 0] * Fm[c, 0]
+            for l in range(1, n):
+                s += FP[r, l] * Fm[c, l]
+            Pn[r, m + c] = s
+        for c in range(2 * m, n):
+            Pn[r, c] = FP[r, c]
+    for r in range(n):
+        for c in range(n):
+            FPFt[r, c] = 0.5 * (Pn[r, c] + Pn[c, r])
+            Pp[r, c] = FPFt[r, c] + Q[b, r, c]
+    guard_r[b] = False
+    guard_q[b] = False
+    dropout = False
+    for i in range(m):
+        dropout = dropout or not (yv[i] == yv[i])
+    if dropout:  # predict only (no update, no adaptation)
+        for r in range(n):
+            x[b, r] = xp[r]
+            for c in range(n):
+                P[b, r, c] = Pp[r, c]
+        for i in range(m):
+            xi[b, i] = np.nan
+        nis[b] = np.nan
+    else:
+        # -- measurement update (step 4), H = [I_m 0]: H P⁻ Hᵀ = P⁻[:m, :m], P⁻ Hᵀ = P⁻[:, :m] --
+        for r in range(m):
+            for c in range(m):
+                S[r, c] = Pp[r, c] + R[b, r, c]
+        _spd_inverse(S, Si, Ls)
+        for i in range(m):
+            xiv[i] = yv[i] - xp[i]  # innovation ξ_k
+        s = 0.0
+        for r in range(m):  # NIS = ξᵀ S⁻¹ ξ
+            t = Si[r, 0] * xiv[0]
+            for c in range(1, m):
+                t += Si[r, c] * xiv[c]
+            s = xiv[r] * t if r == 0 else s + xiv[r] * t
+        nis[b] = s
+        for r in range(n):
+            for c in range(m):
+                s = Pp[r, 0] * Si[0, c]
+                for l in range(1, m):
+                    s += Pp[r, l] * Si[l, c]
+                K[r, c] = s
+            s = K[r, 0] * xiv[0]
+            for l in range(1, m):
+                s += K[r, l] * xiv[l]
+            dx[r] = s  # K_k ξ_k
+            for c in range(m):
+                s = K[r, 0] * R[b, 0, c]
+                for l in range(1, m):
+                    s += K[r, l] * R[b, l, c]
+                KR[r, c] = s
+        # Joseph form (D9/D11) with A = I − K H: A P⁻ = P⁻ − K P⁻[:m, :], A P⁻ Aᵀ = A P⁻ − (A P⁻)[:, :m] Kᵀ
+        for r in range(n):
+            for c in range(n):
+                s = K[r, 0] * Pp[0, c]
+                for l in range(1, m):
+                    s += K[r, l] * Pp[l, c]
+                AP[r, c] = Pp[r, c] - s
+        for r in range(n):
+            for c in range(n):
+                s = AP[r, 0] * K[c, 0]
+                t = KR[r, 0] * K[c, 0]
+                for l in range(1, m):
+                    s += AP[r, l] * K[c, l]
+                    t += KR[r, l] * K[c, l]
+                Pn[r, c] = AP[r, c] - s + t
+        for r in range(n):
+            x[b, r] = xp[r] + dx[r]
+            for c in range(n):
+                P[b, r, c] = 0.5 * (Pn[r, c] + Pn[c, r])  # P⁺_k, symmetrised
+        for i in range(m):
+            xi[b, i] = xiv[i]
+        updates[b] += 1
+        # -- noise adaptation (Algorithm 2 step 6) with the Eq. 15 guard (D26) and the shape of Q̂ (D25) --
+        if adapt_r or adapt_q:
+            g = gtab[updates[b]]
+            if adapt_r:
+                for r in range(m):
+                    for c in range(m):
+                        Ur[r, c] = xiv[r] * xiv[c] - Pp[r, c]  # ξ ξᵀ − H P⁻ Hᵀ
+                        HPH[r, c] = Pp[r, c]  # contiguous (a slice of Pp would compile _adapt for strided arrays)
+                if _adapt(R[b], Ur, HPH, xiv, g, guard, trigger, floor_r, eig_r, Q0, M, False, Rn, S):
+                    guard_r[b] = True
+                    count_r[b] += 1
+            if adapt_q:
+                for r in range(n):
+                    for c in range(n):
+                        Uq[r, c] = dx[r] * dx[c] + P[b, r, c] - FPFt[r, c]  # K ξ ξᵀ Kᵀ + P⁺ − F P⁺_{k−1} Fᵀ
+                if _adapt(Q[b], Uq, FPFt, dx, g, guard, trigger, floor_q, eig_q, Q0, M, shaped, Qn, W):
+                    guard_q[b] = True
+                    count_q[b] += 1
+    # -- divergence (COMMON convention): non-finite state or covariance, or P not PD --
+    ok = True
+    pmax = 0.0
+    for r in range(n):
+        ok = ok and math.isfinite(x[b, r])
+        for c in range(n):
+            ok = ok and math.isfinite(P[b, r, c])
+            if adaptive:
+                ok = ok and math.isfinite(Q[b, r, c])
+        pmax = max(pmax, abs(P[b, r, r]))
+    if adaptive:
+        for r in range(m):
+            for c in range(m):
+                ok = ok and math.isfinite(R[b, r, c])
+    if ok:
+        ok = _pd(P[b], W, tau * pmax)
+    if not ok:
+        diverged[b] = k
+        count_r[b] -= 1 if guard_r[b] else 0
+        count_q[b] -= 1 if guard_q[b] else 0
+        guard_r[b] = False
+        guard_q[b] = False
+        nis[b] = np.nan
+        for r in range(n):
+            x[b, r] = np.nan
+            for c in range(n):
+                P[b, r, c] = np.nan
+                Q[b, r, c] = np.nan
+        for r in range(m):
+            xi[b, r] = np.nan
+            for c in range(m):
+                R[b, r, c] = np.nan
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pack(out, b, row, x, P, Q, R, xi, nis, guard_r, guard_q, cols):
+    """Run b's current output into ``out[b, row]`` (the packed layout, module docstring)."""
+    n, m = x.shape[1], R.shape[1]
+    c_x, c_q, c_r, c_p, c_xi = cols[C_X], cols[C_Q], cols[C_R], cols[C_P], cols[C_XI]
+    for r in range(n):
+        out[b, row, c_x + r] = x[b, r]
+        out[b, row, c_q + r] = Q[b, r, r]
+        out[b, row, c_p + r] = P[b, r, r]
+    for r in range(m):
+        out[b, row, c_r + r] = R[b, r, r]
+        out[b, row, c_xi + r] = xi[b, r]
+    out[b, row, cols[C_NIS]] = nis[b]
+    out[b, row, cols[C_GR]] = 1.0 if guard_r[b] else 0.0
+    out[b, row, cols[C_GQ]] = 1.0 if guard_q[b] else 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
               u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0):
-    """``nsteps`` samples of every run, in place (module docstring).
+    """``nsteps`` samples of every run of the paper's 2-DoF arm, in place (module docstring).
 
     Step j of run b predicts with ``u[b, iu0 + j]`` (2,), updates with ``y[b, iy0 + j]`` (2,) and is sample
     ``k0 + j``; ``fcfg`` = [arm constants (5), Te, τ, eig floor R̂, eig floor Q̂, floor R̂ (2), floor Q̂ (n)],
@@ -211,43 +440,18 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
     """
     B, n = x.shape[0], x.shape[1]
     consts = fcfg[0:5]
-    Te, tau, eig_r, eig_q = fcfg[F_TE], fcfg[F_TAU], fcfg[F_EIG_R], fcfg[F_EIG_Q]
-    floor_r = fcfg[F_FLOOR_R:F_FLOOR_R + 2]
-    floor_q = fcfg[F_FLOOR_R + 2:F_FLOOR_R + 2 + n]
-    augmented, adaptive = icfg[I_AUG] != 0, icfg[I_ADAPTIVE] != 0
-    adapt_r, adapt_q = adaptive and icfg[I_ADAPT_R] != 0, adaptive and icfg[I_ADAPT_Q] != 0
-    guard, trigger, shaped = icfg[I_GUARD], icfg[I_TRIGGER], icfg[I_SHAPED] != 0
-    Q0, M = fixed[0], fixed[1]
-    F = np.zeros((n, n))
-    FP = np.empty((n, n))
-    FPFt = np.empty((n, n))
-    Pp = np.empty((n, n))
-    AP = np.empty((n, n))
-    Pn = np.empty((n, n))
-    Qn = np.empty((n, n))
-    Uq = np.empty((n, n))
-    W = np.empty((n, n))
-    Rn = np.empty((2, 2))
-    Ur = np.empty((2, 2))
-    W2 = np.empty((2, 2))
-    HPH = np.empty((2, 2))  # H P⁻ Hᵀ, contiguous (a slice of Pp would compile _adapt for strided arrays)
-    K = np.empty((n, 2))
-    KR = np.empty((n, 2))
+    Te = fcfg[F_TE]
+    augmented = icfg[I_AUG] != 0
+    work = _scratch(n, 2)
+    Fm = np.zeros((2, n))  # the θ̇ rows of F (D3)
     xp = np.empty(n)
-    dx = np.empty(n)
-    xiv = np.empty(2)
+    yv = np.empty(2)
     pack = out.shape[0] == B
-    c_x, c_q, c_r, c_p, c_xi = cols[C_X], cols[C_Q], cols[C_R], cols[C_P], cols[C_XI]
-    c_nis, c_gr, c_gq = cols[C_NIS], cols[C_GR], cols[C_GQ]
-    for i in range(n):
-        F[i, i] = 1.0
-    F[0, 2] = Te  # θ_{k+1} = θ_k + Te θ̇_k (D3)
-    F[1, 3] = Te
     for b in range(B):
         for j in range(nsteps):
             if diverged[b] < 0:
                 u0, u1 = u[b, iu0 + j, 0], u[b, iu0 + j, 1]  # scalars, not views: no array made per sample
-                y0, y1 = y[b, iy0 + j, 0], y[b, iy0 + j, 1]
+                yv[0], yv[1] = y[b, iy0 + j, 0], y[b, iy0 + j, 1]
                 # -- time update (Algorithm 1 step 3): Euler model and its Jacobian (D3, Eqs. 16-19) --
                 q1, q2, w1, w2 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
                 r1, r2 = (x[b, 4], x[b, 5]) if augmented else (0.0, 0.0)
@@ -261,138 +465,50 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
                 xp[3] = w2 + Te * acc2
                 for i in range(4, n):
                     xp[i] = x[b, i]  # ρ_{k+1} = ρ_k (Eq. 17)
-                F[2, 0], F[2, 1], F[3, 0], F[3, 1] = Te * dq[0], Te * dq[1], Te * dq[2], Te * dq[3]
-                F[2, 2], F[2, 3], F[3, 2], F[3, 3] = Te * dw[0] + 1.0, Te * dw[1], Te * dw[2], Te * dw[3] + 1.0
+                Fm[0, 0], Fm[0, 1], Fm[1, 0], Fm[1, 1] = Te * dq[0], Te * dq[1], Te * dq[2], Te * dq[3]
+                Fm[0, 2], Fm[0, 3], Fm[1, 2], Fm[1, 3] = Te * dw[0] + 1.0, Te * dw[1], Te * dw[2], Te * dw[3] + 1.0
                 if augmented:
-                    F[2, 4], F[2, 5], F[3, 4], F[3, 5] = Te * dr[0], Te * dr[1], Te * dr[2], Te * dr[3]
-                # F P Fᵀ symmetrised (D11), P⁻ = F P Fᵀ + Q̂. F = I but for F[0, 2] = F[1, 3] = Te and the θ̇ rows
-                # 2, 3: the products skip its exact zeros and ones (the same sums for finite P)
-                for c in range(n):
-                    FP[0, c] = P[b, 0, c] + Te * P[b, 2, c]
-                    FP[1, c] = P[b, 1, c] + Te * P[b, 3, c]
-                    s2 = 0.0
-                    s3 = 0.0
-                    for l in range(n):
-                        s2 += F[2, l] * P[b, l, c]
-                        s3 += F[3, l] * P[b, l, c]
-                    FP[2, c] = s2
-                    FP[3, c] = s3
-                    for r in range(4, n):
-                        FP[r, c] = P[b, r, c]
-                for r in range(n):
-                    Pn[r, 0] = FP[r, 0] + Te * FP[r, 2]
-                    Pn[r, 1] = FP[r, 1] + Te * FP[r, 3]
-                    s2 = 0.0
-                    s3 = 0.0
-                    for l in range(n):
-                        s2 += FP[r, l] * F[2, l]
-                        s3 += FP[r, l] * F[3, l]
-                    Pn[r, 2] = s2
-                    Pn[r, 3] = s3
-                    for c in range(4, n):
-                        Pn[r, c] = FP[r, c]
-                for r in range(n):
-                    for c in range(n):
-                        FPFt[r, c] = 0.5 * (Pn[r, c] + Pn[c, r])
-                        Pp[r, c] = FPFt[r, c] + Q[b, r, c]
-                guard_r[b] = False
-                guard_q[b] = False
-                if not (y0 == y0 and y1 == y1):  # dropout: predict only (no update, no adaptation)
-                    for r in range(n):
-                        x[b, r] = xp[r]
-                        for c in range(n):
-                            P[b, r, c] = Pp[r, c]
-                    xi[b, 0], xi[b, 1] = np.nan, np.nan
-                    nis[b] = np.nan
-                else:
-                    # -- measurement update (step 4), H = [I2 0]: H P⁻ Hᵀ = P⁻[:2, :2], P⁻ Hᵀ = P⁻[:, :2] --
-                    s00, s01 = Pp[0, 0] + R[b, 0, 0], Pp[0, 1] + R[b, 0, 1]
-                    s10, s11 = Pp[1, 0] + R[b, 1, 0], Pp[1, 1] + R[b, 1, 1]
-                    det = s00 * s11 - s01 * s10
-                    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det  # adj(S)/det(S)
-                    xi0 = y0 - xp[0]  # innovation ξ_k
-                    xi1 = y1 - xp[1]
-                    nis[b] = xi0 * (i00 * xi0 + i01 * xi1) + xi1 * (i10 * xi0 + i11 * xi1)  # ξᵀ S⁻¹ ξ
-                    for r in range(n):
-                        K[r, 0] = Pp[r, 0] * i00 + Pp[r, 1] * i10
-                        K[r, 1] = Pp[r, 0] * i01 + Pp[r, 1] * i11
-                        dx[r] = K[r, 0] * xi0 + K[r, 1] * xi1  # K_k ξ_k
-                        KR[r, 0] = K[r, 0] * R[b, 0, 0] + K[r, 1] * R[b, 1, 0]
-                        KR[r, 1] = K[r, 0] * R[b, 0, 1] + K[r, 1] * R[b, 1, 1]
-                    # Joseph form (D9/D11) with A = I − K H: A P⁻ = P⁻ − K P⁻[:2, :], A P⁻ Aᵀ = A P⁻ − (A P⁻)[:, :2] Kᵀ
-                    for r in range(n):
-                        for c in range(n):
-                            AP[r, c] = Pp[r, c] - (K[r, 0] * Pp[0, c] + K[r, 1] * Pp[1, c])
-                    for r in range(n):
-                        for c in range(n):
-                            Pn[r, c] = AP[r, c] - (AP[r, 0] * K[c, 0] + AP[r, 1] * K[c, 1]) + (KR[r, 0] * K[c, 0] + KR[r, 1] * K[c, 1])
-                    for r in range(n):
-                        x[b, r] = xp[r] + dx[r]
-                        for c in range(n):
-                            P[b, r, c] = 0.5 * (Pn[r, c] + Pn[c, r])  # P⁺_k, symmetrised
-                    xi[b, 0], xi[b, 1] = xi0, xi1
-                    updates[b] += 1
-                    # -- noise adaptation (Algorithm 2 step 6) with the Eq. 15 guard (D26) and the shape of Q̂ (D25) --
-                    if adapt_r or adapt_q:
-                        g = gtab[updates[b]]
-                        if adapt_r:
-                            xiv[0], xiv[1] = xi0, xi1
-                            for r in range(2):
-                                for c in range(2):
-                                    Ur[r, c] = xiv[r] * xiv[c] - Pp[r, c]  # ξ ξᵀ − H P⁻ Hᵀ
-                            HPH[0, 0], HPH[0, 1], HPH[1, 0], HPH[1, 1] = Pp[0, 0], Pp[0, 1], Pp[1, 0], Pp[1, 1]
-                            if _adapt(R[b], Ur, HPH, xiv, g, guard, trigger, floor_r, eig_r, Q0, M, False, Rn, W2):
-                                guard_r[b] = True
-                                count_r[b] += 1
-                        if adapt_q:
-                            for r in range(n):
-                                for c in range(n):
-                                    Uq[r, c] = dx[r] * dx[c] + P[b, r, c] - FPFt[r, c]  # K ξ ξᵀ Kᵀ + P⁺ − F P⁺_{k−1} Fᵀ
-                            if _adapt(Q[b], Uq, FPFt, dx, g, guard, trigger, floor_q, eig_q, Q0, M, shaped, Qn, W):
-                                guard_q[b] = True
-                                count_q[b] += 1
-                # -- divergence (COMMON convention): non-finite state or covariance, or P not PD --
-                ok = True
-                pmax = 0.0
-                for r in range(n):
-                    ok = ok and math.isfinite(x[b, r])
-                    for c in range(n):
-                        ok = ok and math.isfinite(P[b, r, c])
-                        if adaptive:
-                            ok = ok and math.isfinite(Q[b, r, c])
-                    pmax = max(pmax, abs(P[b, r, r]))
-                if adaptive:
-                    for r in range(2):
-                        for c in range(2):
-                            ok = ok and math.isfinite(R[b, r, c])
-                if ok:
-                    ok = _pd(P[b], W, tau * pmax)
-                if not ok:
-                    diverged[b] = k0 + j
-                    count_r[b] -= 1 if guard_r[b] else 0
-                    count_q[b] -= 1 if guard_q[b] else 0
-                    guard_r[b] = False
-                    guard_q[b] = False
-                    nis[b] = np.nan
-                    for r in range(n):
-                        x[b, r] = np.nan
-                        for c in range(n):
-                            P[b, r, c] = np.nan
-                            Q[b, r, c] = np.nan
-                    for r in range(2):
-                        xi[b, r] = np.nan
-                        for c in range(2):
-                            R[b, r, c] = np.nan
+                    Fm[0, 4], Fm[0, 5], Fm[1, 4], Fm[1, 5] = Te * dr[0], Te * dr[1], Te * dr[2], Te * dr[3]
+                _sample(b, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged, k0 + j,
+                        xp, Fm, yv, fcfg, icfg, gtab, fixed, work)
             if pack:
-                row = io0 + j
-                for r in range(n):
-                    out[b, row, c_x + r] = x[b, r]
-                    out[b, row, c_q + r] = Q[b, r, r]
-                    out[b, row, c_p + r] = P[b, r, r]
-                out[b, row, c_r] = R[b, 0, 0]
-                out[b, row, c_r + 1] = R[b, 1, 1]
-                out[b, row, c_xi] = xi[b, 0]
-                out[b, row, c_xi + 1] = xi[b, 1]
-                out[b, row, c_nis] = nis[b]
-                out[b, row, c_gr] = 1.0 if guard_r[b] else 0.0
-                out[b, row, c_gq] = 1.0 if guard_q[b] else 0.0
+                _pack(out, b, io0 + j, x, P, Q, R, xi, nis, guard_r, guard_q, cols)
+
+
+@njit(cache=True, error_model="numpy")
+def ekf_step_arm(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
+                 u, y, ddq, d_q, d_dq, minv, k, fcfg, icfg, gtab, fixed, out, cols, io):
+    """Sample ``k`` of every run of the filter on an n-joint `fdd_ftc.arm.ArmModel` (m joints, 2m or 3m
+    states), in place, given the arm's forward dynamics and its derivatives at ``(θ̂, θ̂̇, (1 − ρ̂) u)``
+    (``forward_dynamics_derivatives``: ``ddq`` (B, m), ``d_q``, ``d_dq``, ``minv`` (B, m, m); pinocchio's
+    analytic ABA derivatives on a URDF arm). ``u``, ``y`` (B, m); ``fcfg`` as :func:`ekf_steps` with the
+    arm constants unused; ``out`` (B, ·, width) receives row ``io``, or has no rows.
+
+    The Euler map and its Jacobian assembled from them (D3, Eqs. 17-19; `fdd_ftc.arm.model.euler_map` is
+    the numpy definition, `fdd_ftc.arm.euler_model.EulerModel` the filters' model)::
+
+        x̂⁻ = [θ + Te θ̇, θ̇ + Te θ̈, ρ],   θ̇ rows of F: [Te ∂θ̈/∂θ, I + Te ∂θ̈/∂θ̇, −Te D⁻¹ diag(u)]
+    """
+    B, n, m = x.shape[0], x.shape[1], y.shape[1]
+    Te = fcfg[F_TE]
+    augmented = icfg[I_AUG] != 0
+    work = _scratch(n, m)
+    Fm = np.empty((m, n))
+    xp = np.empty(n)
+    pack = out.shape[0] == B
+    for b in range(B):
+        if diverged[b] < 0:
+            for i in range(m):
+                xp[i] = x[b, i] + Te * x[b, m + i]
+                xp[m + i] = x[b, m + i] + Te * ddq[b, i]
+                for j in range(m):
+                    Fm[i, j] = Te * d_q[b, i, j]
+                    Fm[i, m + j] = Te * d_dq[b, i, j] + (1.0 if i == j else 0.0)
+                    if augmented:
+                        Fm[i, 2 * m + j] = Te * -(minv[b, i, j] * u[b, j])  # ∂τ/∂ρ_j = −u_j e_j
+            for i in range(2 * m, n):
+                xp[i] = x[b, i]  # ρ_{k+1} = ρ_k (Eq. 17)
+            _sample(b, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged, k,
+                    xp, Fm, y[b], fcfg, icfg, gtab, fixed, work)
+        if pack:
+            _pack(out, b, io, x, P, Q, R, xi, nis, guard_r, guard_q, cols)
