@@ -3,15 +3,17 @@
 
 Per sample k (t_k = k Te), the order of `fdd_ftc.loop` (its module docstring states the decisions)::
 
-    1. y_k = θ_k + v_k,  v_k ~ N(0, diag R)                                   (D4)
+    1. y_k = θ_k + v_k,  v_k = L_R(t_k) z_k, then the sensor's events, spikes, dropouts  (D4, D38)
     2. estimator (optional): predict with sat(u_{k−1}), update with y_k -> x̂_k, ρ̂_k
     3. decision (optional): flags = |ρ̂_k| > Th                               (Eq. 20)
     4. controller: u_k from x_k or x̂_k (``feedback``), θd(t_k), ρ̂_k, flags
-    5. plant: RK4 with sat(u_k) and ρ(t_k) held (D3, D5), then w_k ~ N(0, diag Q) on the velocities (D4)
+    5. plant: RK4 with sat(u_k), ρ(t_k) held and d(t) (D3, D5, D38), then w_k = L_Q(t_k) z_k on the velocities (D4)
 
-Random numbers: one ``numpy`` Generator per seed (``default_rng(seed)``), 2n standard normals per sample
-(columns 0..n−1 the process noise, n..2n−1 the encoders), drawn in chunks (`fdd_ftc.noise.WhiteNoise`):
-a run gives the same numbers alone or in any batch.
+The sensor and the process noise are the 2-DoF loop's blocks on n joints (`fdd_ftc.sensor.EncoderSensor`,
+`fdd_ftc.noise.ProcessNoise`) with the scenario's factors (`ArmScenario.noise_factors`). Random numbers: one
+``numpy`` Generator per seed (``default_rng(seed)``), 2n standard normals per sample (columns 0..n−1 the
+process noise, n..2n−1 the encoders), drawn in chunks (`fdd_ftc.noise.WhiteNoise`), and the sensor's own
+stream for random dropouts and spikes: a run gives the same numbers alone or in any batch.
 
 Divergence (the package's convention): a run whose x_k, x̂_k, ρ̂_k or sat(u_k) is not finite is stopped at
 sample k: ``diverged_at`` holds t_k (inf otherwise), its later samples are NaN (flags raised).
@@ -25,17 +27,10 @@ import numpy as np
 
 from .arm_scenario import ArmScenario
 from .errors import ConfigError
-from .noise import CHUNK, WhiteNoise
+from .noise import ProcessNoise, WhiteNoise
+from .sensor import EncoderSensor
 
 FEEDBACK = ("true", "estimate")
-
-
-class _Normals(WhiteNoise):
-    """`WhiteNoise` with 2n columns (2n standard normals per sample and seed)."""
-
-    def __init__(self, seeds, width: int):
-        self.width = width
-        super().__init__(seeds)
 
 
 @dataclass
@@ -82,8 +77,12 @@ def simulate_arm(scenario: ArmScenario, controller, *, estimator=None, decision=
     t = scenario.times()
     rho = scenario.rho(t)
     theta_d, dtheta_d, ddtheta_d = scenario.reference.sample(t)
-    sq_q, sq_r = np.sqrt(np.array(scenario.Q)), np.sqrt(np.array(scenario.R))
-    normals = _Normals(seeds, 2 * n)
+    white = WhiteNoise(seeds, width=2 * n)  # shared by the two blocks (columns 0..n−1, n..2n−1)
+    schedule = scenario.noise_schedule()
+    sensor = EncoderSensor(schedule, Te, scenario.sensor, white, factors=scenario.noise_factors("R"))
+    process = ProcessNoise(schedule, Te, white, factors=scenario.noise_factors("Q"))
+    sensor.reset(seeds)
+    process.reset(seeds)
     x = np.full((B, N + 1, 2 * n), np.nan)
     y = np.full((B, N + 1, n), np.nan)
     ua = np.full((B, N + 1, n), np.nan)
@@ -100,9 +99,8 @@ def simulate_arm(scenario: ArmScenario, controller, *, estimator=None, decision=
     stop = np.full(B, -1)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         for k in range(N + 1):
-            z = normals.chunk(k // CHUNK)[:, k % CHUNK]
             x[:, k] = xk
-            yk = xk[:, :n] + sq_r * z[:, n:]  # 1. encoders (D4)
+            yk = sensor(t[k], xk).y  # 1. encoders (D4, D38)
             y[:, k] = yk
             rho_k, flags_k, fb = zero_rho, no_flags, xk
             if estimator is not None:  # 2. estimator
@@ -134,7 +132,7 @@ def simulate_arm(scenario: ArmScenario, controller, *, estimator=None, decision=
             stop[new] = k
             if k < N:  # 5. plant, then process noise on the velocities (D3-D5)
                 xk = plant.advance(xk, u_k, t[k], Te, rho[k])
-                xk[:, n:] += sq_q * z[:, :n]
+                xk[:, n:] += process(t[k])
                 xk[stop >= 0] = np.nan  # a stopped run stays stopped (its neighbours are independent)
             u_prev = u_k
     diverged_at = np.full(B, np.inf)

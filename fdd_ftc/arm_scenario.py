@@ -14,6 +14,17 @@ generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.sim
     u_max = "urdf"          # the URDF's effort limits per joint (default), a number for every joint, or false
     Q = 1e-7                # variance of the process noise on each joint velocity (D4), scalar or n numbers
     R = 1e-3                # variance of each encoder's noise (D4), scalar or n numbers
+    disturbance = 0.0       # dm of D38 (D6 on n joints)
+    [[noise]]               # instead of Q, R: piecewise-constant noise as in Scenario (D4), n x n matrices
+    start = 0.0             # Q, R: a scalar (times I), n numbers (diagonal) or an n x n matrix
+    Q = 1e-7
+    R = 1e-3
+    [sensor]                # encoder dropouts, spikes and events as in Scenario (fdd_ftc.sensor), n encoders:
+    dropout_probability = 0.01   # a number (every encoder) or n numbers
+    [[sensor.events]]
+    encoder = 4             # 1..n
+    kind = "stuck"
+    start = 1.0
     [arm]
     robot = "ur5"           # an example-robot-data name (fdd_ftc.arm.pinocchio_arm.ROBOTS), or
     # urdf = "path/arm.urdf"
@@ -28,10 +39,12 @@ generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.sim
     magnitude = 0.7
     start = 2.0
 
-Decisions (D30; SPEC is silent beyond 2 joints): the noise is constant and diagonal (the paper's E3/E4 noise has
-that form; piecewise schedules, dropouts and sensor events stay with the 2-DoF scenario); there is no
-disturbance d(t) (D6's two-joint form does not extend uniquely); the torque limits are the URDF's effort
-limits (D5 generalised: ``|u_i| <= tau_max_i``).
+Decisions (D30, D38; SPEC is silent beyond 2 joints): the noise is per-joint constant variances ``Q``, ``R``
+(factor diag(√q), D30) or a piecewise-constant schedule of n x n covariances (``noise``; eigen-factors as the
+2-DoF scenario, D4); the sensor's dropouts, spikes and events are the 2-DoF sensor's on n encoders; the
+disturbance is D6 generalised, ``d_j(t) = dm s_n sin(2t + (j − 1)π/n)`` with ``s_n = √(2/n)`` (n >= 2, so
+``‖d(t)‖ = dm`` at every instant; at n = 2 it is D6's ``dm [sin 2t, cos 2t]``; ``s_1 = 1``) (D38); the torque
+limits are the URDF's effort limits (D5 generalised: ``|u_i| <= tau_max_i``).
 """
 
 from __future__ import annotations
@@ -46,8 +59,10 @@ from . import validate
 from .arm.integrate import rk4_step
 from .arm.model import ArmModel
 from .errors import ConfigError
+from .noise import ScheduledFactors
 from .reference import Reference
-from .scenario import STEP_TOLERANCE, Fault, check_compound_fault, compound_rho
+from .scenario import STEP_TOLERANCE, Fault, NoiseSchedule, NoiseSegment, _build, check_compound_fault, compound_rho
+from .sensor import SensorConfig
 from .validate import real, real_vector
 
 ARM_KEYS = ("robot", "urdf")
@@ -90,6 +105,9 @@ class ArmScenario:
     u_max: object = "urdf"  # "urdf", a number, or None (no saturation)
     seeds: tuple[int, ...] = (0,)
     arm_model: ArmModel | None = field(default=None, compare=False, repr=False)  # an ArmModel given directly
+    noise: NoiseSchedule | None = None  # n x n segments instead of Q, R (D38)
+    sensor: SensorConfig | None = None  # default: the plain D4 sensor of n encoders
+    disturbance: float = 0.0  # dm of D38
 
     def __post_init__(self) -> None:
         put = lambda k, v: object.__setattr__(self, k, v)
@@ -125,6 +143,20 @@ class ArmScenario:
         check_compound_fault(self.faults, n)
         put("Q", _per_joint(self.Q, n, "Q", f"must be a variance >= 0 or {n} of them, one per joint velocity"))
         put("R", _per_joint(self.R, n, "R", f"must be a variance >= 0 or {n} of them, one per encoder"))
+        if self.noise is not None:
+            if not isinstance(self.noise, NoiseSchedule):
+                raise ConfigError("noise", self.noise, f"must be a NoiseSchedule of {n} x {n} NoiseSegment (n_joints={n})")
+            for i, seg in enumerate(self.noise.segments):
+                if np.shape(seg.Q) != (n, n):
+                    raise ConfigError(f"noise[{i}]", seg, f"must be a NoiseSegment of {n} joints (n_joints={n})")
+            if any(self.Q) or any(self.R):
+                raise ConfigError("noise", self.noise, "give the noise either as Q, R (constant, per joint) or as "
+                                                      "noise segments, not both")
+        if self.sensor is None:
+            put("sensor", SensorConfig(n_encoders=n))
+        if not isinstance(self.sensor, SensorConfig) or self.sensor.n_encoders != n:
+            raise ConfigError("sensor", self.sensor, f"must be a SensorConfig of {n} encoders (n_encoders={n})")
+        put("disturbance", real(self.disturbance, "disturbance", "dm must be a number >= 0", low=0.0))
         if isinstance(self.u_max, str):
             if self.u_max != "urdf":
                 raise ConfigError("u_max", self.u_max, "must be 'urdf', a number > 0 or false")
@@ -160,7 +192,22 @@ class ArmScenario:
         return compound_rho(self.faults, t, self.n)
 
     def plant(self) -> "ArmPlant":
-        return ArmPlant(self.arm, self.tau_max)
+        return ArmPlant(self.arm, self.tau_max, self.disturbance)
+
+    def noise_schedule(self) -> NoiseSchedule:
+        """The true noise as a schedule of n x n covariances (``noise``, or one segment diag(Q), diag(R))."""
+        if self.noise is not None:
+            return self.noise
+        return NoiseSchedule((NoiseSegment(0.0, Q=self.Q, R=self.R, where="Q, R", n_joints=self.n),))
+
+    def noise_factors(self, cov: str) -> ScheduledFactors:
+        """The factors ``L(t_k)`` of ``cov`` ("Q" or "R"): per-joint variances keep diag(√q) (D30: the numbers
+        of the constant noise do not depend on the ordering of its eigenvalues); a ``noise`` schedule takes the
+        2-DoF scenario's eigen-factors (D38)."""
+        schedule = self.noise_schedule()
+        if self.noise is not None:
+            return ScheduledFactors(schedule, cov, self.Te)
+        return ScheduledFactors(schedule, cov, self.Te, factors=[np.diag(np.sqrt(getattr(self, cov)))])
 
     def with_(self, **changes) -> "ArmScenario":
         allowed = {f.name for f in fields(self)}
@@ -174,11 +221,12 @@ class ArmScenario:
     def from_dict(cls, data: dict) -> "ArmScenario":
         if not isinstance(data, dict):
             raise ConfigError("scenario", data, "must be a table")
-        allowed = {"name", "horizon", "Te", "x0", "x_hat0", "seeds", "u_max", "Q", "R", "arm", "reference", "faults"}
+        allowed = {"name", "horizon", "Te", "x0", "x_hat0", "seeds", "u_max", "Q", "R", "arm", "reference", "faults",
+                   "noise", "sensor", "disturbance"}
         for key in data:
             if key not in allowed:
                 raise ConfigError(str(key), data[key], f"unknown arm-scenario field; allowed: {', '.join(sorted(allowed))}")
-        kw = {k: data[k] for k in ("name", "horizon", "Te", "x0", "x_hat0", "seeds", "Q", "R") if k in data}
+        kw = {k: data[k] for k in ("name", "horizon", "Te", "x0", "x_hat0", "seeds", "Q", "R", "disturbance") if k in data}
         if "u_max" in data:
             kw["u_max"] = None if data["u_max"] is False else data["u_max"]
         arm = data.get("arm", {"robot": "ur5"})
@@ -200,6 +248,13 @@ class ArmScenario:
             if not isinstance(data["faults"], list):
                 raise ConfigError("faults", data["faults"], "must be an array of tables ([[faults]])")
             kw["faults"] = tuple(_fault(f, i, n) for i, f in enumerate(data["faults"]))
+        if "noise" in data:
+            if not isinstance(data["noise"], list):
+                raise ConfigError("noise", data["noise"], "must be an array of tables ([[noise]])")
+            kw["noise"] = NoiseSchedule(tuple(_build(NoiseSegment, seg, f"noise[{i}]", extra={"where": f"noise[{i}]", "n_joints": n})
+                                              for i, seg in enumerate(data["noise"])))
+        if "sensor" in data:
+            kw["sensor"] = SensorConfig.from_dict(data["sensor"], n_encoders=n)
         return cls(**kw)
 
     @classmethod
@@ -239,17 +294,28 @@ def _fault(data, i: int, n: int) -> Fault:
 @dataclass(frozen=True, eq=False)
 class ArmPlant:
     """The true plant block of an n-joint arm: ``sat(u)`` per joint (D5 generalised), RK4 over one sample
-    with ``u`` and the true ``ρ`` held (D3) through the arm's forward dynamics (Eq. 16 / Eq. 38)."""
+    with ``u`` and the true ``ρ`` held (D3) through the arm's forward dynamics (Eq. 16 / Eq. 38), the
+    disturbance ``d(t)`` (D38) added to the joint accelerations."""
 
     arm: ArmModel
     tau_max: np.ndarray
+    disturbance_amplitude: float = 0.0
 
     def saturate(self, u: np.ndarray) -> np.ndarray:
         return np.clip(u, -self.tau_max, self.tau_max)
 
+    def disturbance(self, t) -> np.ndarray:
+        """``d_j(t) = dm s_n sin(2t + (j − 1)π/n)``, s_n = √(2/n) for n >= 2, 1 for n = 1 (D38; D6 on n
+        joints: ‖d‖ = dm at every t for n >= 2, since n equally spaced phases of sin² sum to n/2); scalar
+        or array ``t`` -> (..., n)."""
+        n = self.arm.n
+        scale = np.sqrt(2.0 / n) if n >= 2 else 1.0
+        phase = np.arange(n) * (np.pi / n)
+        return self.disturbance_amplitude * scale * np.sin(2.0 * np.asarray(t, dtype=float)[..., None] + phase)
+
     def advance(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho=0.0) -> np.ndarray:
         """One sample under an already saturated ``u`` (B, n) and the fault ``ρ`` (n,) or (B, n)."""
-        return rk4_step(self.arm, x, u, t, dt, rho)
+        return rk4_step(self.arm, x, u, t, dt, rho, self.disturbance if self.disturbance_amplitude > 0 else None)
 
     def step(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho=0.0) -> np.ndarray:
         return self.advance(x, self.saturate(u), t, dt, rho)

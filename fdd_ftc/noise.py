@@ -2,7 +2,7 @@
 
 :class:`WhiteNoise` is the loop's source of standard normals: one ``numpy`` Generator per seed
 (``default_rng(seed)``), 4 columns per sample — columns 0-1 drive the process noise, 2-3 the encoder
-noise — drawn in chunks of :data:`CHUNK` samples. Chunked draws consume each generator in sequence, so
+noise; 2n on an n-joint arm, columns 0..n−1 and n..2n−1 (D38) — drawn in chunks of :data:`CHUNK` samples. Chunked draws consume each generator in sequence, so
 the values depend neither on the chunk size nor on which other seeds share the batch.
 
 :class:`ProcessNoise` is the process-noise block (``fdd_ftc.blocks.ProcessNoiseSource``)::
@@ -11,7 +11,7 @@ the values depend neither on the chunk size nor on which other seeds share the b
 
 added by the loop to the joint velocities after the plant step from t_k to t_{k+1}.
 
-Decision (SPEC is silent): ``L z`` is evaluated element by element, ``(L z)_i = L_i0 z_0 + L_i1 z_1``
+Decision (SPEC is silent): ``L z`` is evaluated element by element, ``(L z)_i = L_i0 z_0 + L_i1 z_1 (+ …)``
 (:func:`apply_factor`), not by a BLAS matrix product: BLAS picks fused multiply-adds by matrix shape, so
 a full (non-diagonal) covariance gave a run last-bit different values in a batch of 1 and of 1000. For
 the diagonal covariances of every shipped scenario both forms are the same numbers.
@@ -22,20 +22,32 @@ from __future__ import annotations
 import numpy as np
 
 CHUNK = 256  # samples drawn per generator at a time (any size gives the same numbers)
-PROCESS_COLUMNS = slice(0, 2)  # D4: w_k on the two joint velocities
-SENSOR_COLUMNS = slice(2, 4)  # D4: v_k on the two encoders
+
+
+def process_columns(n: int = 2) -> slice:
+    """The white-noise columns of the process noise of n joints (D4; 2n columns for n joints, D38)."""
+    return slice(0, n)
+
+
+def sensor_columns(n: int = 2) -> slice:
+    """The white-noise columns of the encoder noise of n joints (D4; D38)."""
+    return slice(n, 2 * n)
+
+
+PROCESS_COLUMNS = process_columns(2)  # D4: w_k on the two joint velocities
+SENSOR_COLUMNS = sensor_columns(2)  # D4: v_k on the two encoders
 
 
 class WhiteNoise:
-    """Standard normals ``(B, 4)`` per sample, one Generator per seed, drawn :data:`CHUNK` samples at a time.
+    """Standard normals ``(B, width)`` per sample (4, or 2n for n joints), one Generator per seed, drawn
+    :data:`CHUNK` samples at a time.
 
-    ``chunk(c)`` returns samples ``c·CHUNK .. (c+1)·CHUNK − 1`` as ``(B, CHUNK, 4)``; chunks are drawn in
+    ``chunk(c)`` returns samples ``c·CHUNK .. (c+1)·CHUNK − 1`` as ``(B, CHUNK, width)``; chunks are drawn in
     order and the latest one is kept, so two blocks sharing the source read the same numbers.
     """
 
-    width = 4
-
-    def __init__(self, seeds=None):
+    def __init__(self, seeds=None, width: int = 4):
+        self.width = int(width)
         self._seeds: tuple[int, ...] = ()
         if seeds is not None:
             self.reset(seeds)
@@ -62,21 +74,28 @@ def covariance_factor(cov: np.ndarray) -> np.ndarray:
 
 
 def apply_factor(L: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """``L z`` for factors ``L`` (C, 2, 2) and normals ``z`` (B, C, 2) -> (C, B, 2), element by element
-    (module docstring): ``out[c, b, i] = L[c, i, 0] z[b, c, 0] + L[c, i, 1] z[b, c, 1]``."""
-    zt = np.swapaxes(z, 0, 1)  # (C, B, 2)
-    return zt[:, :, 0, None] * L[:, None, :, 0] + zt[:, :, 1, None] * L[:, None, :, 1]
+    """``L z`` for factors ``L`` (C, k, k) and normals ``z`` (B, C, k) -> (C, B, k), element by element
+    (module docstring): ``out[c, b, i] = L[c, i, 0] z[b, c, 0] + L[c, i, 1] z[b, c, 1] + …`` in that order."""
+    zt = np.swapaxes(z, 0, 1)  # (C, B, k)
+    out = zt[:, :, 0, None] * L[:, None, :, 0]
+    for j in range(1, L.shape[-1]):
+        out = out + zt[:, :, j, None] * L[:, None, :, j]
+    return out
 
 
 class ScheduledFactors:
     """The factors ``L(t_k)`` of a piecewise-constant covariance at the sample times ``t_k = k Te``.
 
     ``cov`` is ``"Q"`` or ``"R"`` of a :class:`fdd_ftc.scenario.NoiseSchedule`; ``rows(k0, k1)`` gives the
-    (k1 − k0, 2, 2) factors of samples k0..k1−1 (segment lookup as ``NoiseSchedule.segment_index``).
+    (k1 − k0, k, k) factors of samples k0..k1−1 (segment lookup as ``NoiseSchedule.segment_index``).
+    ``factors`` (one (k, k) per segment) replaces the eigen-factors (an n-joint scenario's per-joint
+    variances keep the factor diag(√q), D38).
     """
 
-    def __init__(self, schedule, cov: str, Te: float):
-        self.factors = np.stack([covariance_factor(np.array(getattr(s, cov))) for s in schedule.segments])
+    def __init__(self, schedule, cov: str, Te: float, factors=None):
+        if factors is None:
+            factors = [covariance_factor(np.array(getattr(s, cov))) for s in schedule.segments]
+        self.factors = np.stack(factors)
         self.schedule, self.Te = schedule, float(Te)
 
     def rows(self, k0: int, k1: int) -> np.ndarray:
@@ -85,7 +104,8 @@ class ScheduledFactors:
 
 
 class ProcessNoise:
-    """Process-noise block (D4): ``w_k = L_Q(t_k) z_k`` (B, 2), added by the loop to the joint velocities.
+    """Process-noise block (D4): ``w_k = L_Q(t_k) z_k`` (B, n), added by the loop to the joint velocities
+    (``factors``: the scenario's, for an n-joint arm; default the eigen-factors of the schedule's Q).
 
     Call protocol (``fdd_ftc.blocks.ProcessNoiseSource``): ``reset(seeds)``, then ``block(t_k)`` once per
     plant step k = 0, 1, ...; returns the velocity increment of that step. Without ``white`` the block
@@ -93,9 +113,11 @@ class ProcessNoise:
     between this block and the default sensor.
     """
 
-    def __init__(self, schedule, Te: float, white: WhiteNoise | None = None):
-        self._factors = ScheduledFactors(schedule, "Q", Te)
-        self._white, self._own = (WhiteNoise(), True) if white is None else (white, False)
+    def __init__(self, schedule, Te: float, white: WhiteNoise | None = None, factors: ScheduledFactors | None = None):
+        self._factors = ScheduledFactors(schedule, "Q", Te) if factors is None else factors
+        n = self._factors.factors.shape[-1]  # joints (2 on the paper's arm)
+        self._columns = process_columns(n)
+        self._white, self._own = (WhiteNoise(width=2 * n), True) if white is None else (white, False)
 
     @classmethod
     def from_scenario(cls, scenario, white: WhiteNoise | None = None) -> "ProcessNoise":
@@ -110,8 +132,8 @@ class ProcessNoise:
     def noise_chunk(self, c: int) -> np.ndarray:
         """``w_k`` (CHUNK, B, 2) of samples c·CHUNK .. (c+1)·CHUNK − 1, the values the calls return."""
         if c != self._chunk:
-            z = self._white.chunk(c)[:, :, PROCESS_COLUMNS]
-            self._w = apply_factor(self._factors.rows(c * CHUNK, (c + 1) * CHUNK), z)  # (CHUNK, B, 2)
+            z = self._white.chunk(c)[:, :, self._columns]
+            self._w = apply_factor(self._factors.rows(c * CHUNK, (c + 1) * CHUNK), z)  # (CHUNK, B, n)
             self._chunk = c
         return self._w
 

@@ -83,13 +83,19 @@ def covariance_2x2(value, field_name: str, *, strict: bool = False) -> tuple[tup
     ``strict`` demands positive definite (for a filter's assumed covariance); otherwise positive
     semi-definite is enough (a true noise may be switched off with 0).
     """
-    a = validate.numeric_array(value, field_name, "must be a number, a pair (diagonal) or a 2x2 matrix")
+    return covariance_nxn(value, field_name, 2, strict=strict)
+
+
+def covariance_nxn(value, field_name: str, n: int, *, strict: bool = False) -> tuple[tuple[float, ...], ...]:
+    """:func:`covariance_2x2` for ``n`` joints: a scalar, ``n`` numbers (diagonal) or an n x n nested list."""
+    shape = "a pair (diagonal) or a 2x2 matrix" if n == 2 else f"{n} numbers (diagonal) or a {n}x{n} matrix"
+    a = validate.numeric_array(value, field_name, f"must be a number, {shape}")
     if a.ndim == 0:
-        a = a * np.eye(2)
-    elif a.shape == (2,):
+        a = a * np.eye(n)
+    elif a.shape == (n,):
         a = np.diag(a)
-    if a.shape != (2, 2) or not np.all(np.isfinite(a)):
-        raise ConfigError(field_name, value, "must be a finite number, a pair (diagonal) or a 2x2 matrix")
+    if a.shape != (n, n) or not np.all(np.isfinite(a)):
+        raise ConfigError(field_name, value, f"must be a finite number, {shape}")
     if not np.allclose(a, a.T, rtol=1e-12, atol=0.0):
         raise ConfigError(field_name, value, "must be symmetric")
     lowest = float(np.linalg.eigvalsh(a).min())
@@ -97,7 +103,7 @@ def covariance_2x2(value, field_name: str, *, strict: bool = False) -> tuple[tup
         raise ConfigError(field_name, value, "must be positive definite (all eigenvalues > 0)")
     if lowest < -1e-15 * max(1.0, float(np.abs(a).max())):
         raise ConfigError(field_name, value, "must be positive semi-definite (no negative eigenvalue)")
-    return (float(a[0, 0]), float(a[0, 1])), (float(a[1, 0]), float(a[1, 1]))
+    return tuple(tuple(float(v) for v in row) for row in a)
 
 
 @dataclass(frozen=True)
@@ -182,17 +188,19 @@ def check_compound_fault(faults, n: int) -> None:
 
 @dataclass(frozen=True)
 class NoiseSegment:
-    """Noise covariances in force from ``start`` on (D4): Q on the velocity states, R on the encoders."""
+    """Noise covariances in force from ``start`` on (D4): Q on the velocity states, R on the encoders;
+    ``n_joints`` x ``n_joints`` each (2 on the paper's arm; an n-joint `fdd_ftc.arm_scenario.ArmScenario`, D38)."""
 
     start: float
-    Q: tuple = ((0.0, 0.0), (0.0, 0.0))
-    R: tuple = ((0.0, 0.0), (0.0, 0.0))
+    Q: object = 0.0
+    R: object = 0.0
     where: str = field(default="noise[?]", compare=False, repr=False)
+    n_joints: int = field(default=2, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", real(self.start, f"{self.where}.start", "must be a finite time >= 0 s", low=0.0))
-        object.__setattr__(self, "Q", covariance_2x2(self.Q, f"{self.where}.Q"))
-        object.__setattr__(self, "R", covariance_2x2(self.R, f"{self.where}.R"))
+        object.__setattr__(self, "Q", covariance_nxn(self.Q, f"{self.where}.Q", self.n_joints))
+        object.__setattr__(self, "R", covariance_nxn(self.R, f"{self.where}.R", self.n_joints))
 
 
 @dataclass(frozen=True)
@@ -425,7 +433,7 @@ def _key(key) -> str:
 def _build(cls, data, name: str, *, extra: dict | None = None):
     if not isinstance(data, dict):
         raise ConfigError(name, data, "must be a table")
-    allowed = {f.name for f in fields(cls)} - {"where", "n_actuators"}
+    allowed = {f.name for f in fields(cls)} - {"where", "n_actuators", "n_joints", "n_encoders"}
     for key in data:
         if key not in allowed:
             raise ConfigError(f"{name}.{_key(key)}", data[key], f"unknown field; allowed: {', '.join(sorted(allowed))}")

@@ -4,7 +4,8 @@ The block (:class:`EncoderSensor`, protocol ``fdd_ftc.blocks.Sensor``) measures,
 
     y_k = [θ1, θ2]_k + v_k,   v_k = L_R(t_k) z_k,   L_R L_Rᵀ = R(t_k),   z_k ~ N(0, I2)        (D4)
 
-(``z_k``: columns 2-3 of the loop's :class:`fdd_ftc.noise.WhiteNoise`), then per encoder, in this order:
+(``z_k``: columns 2-3 of the loop's :class:`fdd_ftc.noise.WhiteNoise`; on an n-joint arm ``y_k = θ_k + v_k``
+with n encoders and columns n..2n−1, D38), then per encoder, in this order:
 
 1. events (``[[sensor.events]]``) on ``[start, end)``: ``"bias"`` adds ``value``; ``"stuck"`` repeats the
    encoder's last output before the event (after noise and bias; the first sample's own value when the event
@@ -18,7 +19,7 @@ computed-torque, SMC and NTSC controllers fed the *true* state (``feedback="true
 
 Randomness of dropouts and spikes (decision, SPEC is silent): a stream of its own per seed,
 ``default_rng(SeedSequence((seed, SENSOR_STREAM)))``, 3 uniforms per encoder and sample (dropout, spike,
-sign), drawn whenever any probability is > 0. So switching dropouts or spikes on never changes the noise
+sign; drawn as (3, n) per sample), drawn whenever any probability is > 0. So switching dropouts or spikes on never changes the noise
 values ``v_k`` (or ``w_k``), and the spikes do not move when the dropout probability changes.
 """
 
@@ -31,7 +32,7 @@ import numpy as np
 
 from .blocks import SensorOutput
 from .errors import ConfigError
-from .noise import CHUNK, SENSOR_COLUMNS, ScheduledFactors, WhiteNoise, apply_factor
+from .noise import CHUNK, ScheduledFactors, WhiteNoise, apply_factor, sensor_columns
 
 EVENT_KINDS = ("dropout", "stuck", "bias")
 SENSOR_STREAM = 1  # SeedSequence((seed, SENSOR_STREAM)) seeds the dropout/spike draws
@@ -41,20 +42,28 @@ def _number(v) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _pair(value, name: str, low: float, high: float) -> tuple[float, float]:
-    """A number (both encoders) or a pair (encoder 1, encoder 2), each in [low, high]."""
-    items = (value, value) if _number(value) else value
-    rule = f"must be a number in [{low:g}, {high:g}] or a pair of them (encoder 1, encoder 2)"
-    if isinstance(items, (str, bytes)) or not hasattr(items, "__len__") or len(items) != 2:
+def _per_encoder(value, name: str, low: float, high: float, n: int = 2) -> tuple[float, ...]:
+    """A number (every encoder) or one per encoder (a pair on the paper's arm), each in [low, high]."""
+    items = (value,) * n if _number(value) else value
+    which = "a pair of them (encoder 1, encoder 2)" if n == 2 else f"{n} of them (one per encoder)"
+    rule = f"must be a number in [{low:g}, {high:g}] or {which}"
+    if isinstance(items, (str, bytes)) or not hasattr(items, "__len__") or len(items) != n:
         raise ConfigError(name, value, rule)
     if not all(_number(v) and low <= v <= high for v in items):
         raise ConfigError(name, value, rule)
-    return float(items[0]), float(items[1])
+    return tuple(float(v) for v in items)
+
+
+def _encoder_count(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ConfigError("sensor.n_encoders", n, "must be an integer >= 1 (the arm's joints)")
+    return int(n)
 
 
 @dataclass(frozen=True)
 class SensorEvent:
-    """A sensor fault or a planned outage of one encoder on ``[start, end)`` (``end=None``: to the end)."""
+    """A sensor fault or a planned outage of one encoder on ``[start, end)`` (``end=None``: to the end);
+    ``n_encoders`` the arm's (2 on the paper's arm)."""
 
     encoder: int
     kind: str
@@ -62,11 +71,13 @@ class SensorEvent:
     end: float | None = None
     value: float = 0.0  # the bias (rad) of a "bias" event
     where: str = field(default="sensor.events[?]", compare=False, repr=False)  # for error messages only
+    n_encoders: int = field(default=2, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         w = self.where
-        if self.encoder not in (1, 2) or isinstance(self.encoder, bool):
-            raise ConfigError(f"{w}.encoder", self.encoder, "must be 1 or 2")
+        n = _encoder_count(self.n_encoders)
+        if isinstance(self.encoder, bool) or self.encoder not in range(1, n + 1):
+            raise ConfigError(f"{w}.encoder", self.encoder, "must be 1 or 2" if n == 2 else f"must be an integer in 1..{n}")
         if self.kind not in EVENT_KINDS:
             raise ConfigError(f"{w}.kind", self.kind, f"must be one of {EVENT_KINDS}")
         if not _number(self.start) or self.start < 0:
@@ -84,23 +95,27 @@ class SensorEvent:
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """Dropouts, spikes and events of the two encoders (module docstring); the default is the plain D4 sensor."""
+    """Dropouts, spikes and events of the encoders (module docstring), two on the paper's arm, ``n_encoders``
+    on an n-joint one (a number then applies to every encoder); the default is the plain D4 sensor."""
 
-    dropout_probability: tuple[float, float] = (0.0, 0.0)
-    spike_probability: tuple[float, float] = (0.0, 0.0)
-    spike_size: tuple[float, float] = (0.0, 0.0)  # rad
+    dropout_probability: tuple[float, ...] = 0.0
+    spike_probability: tuple[float, ...] = 0.0
+    spike_size: tuple[float, ...] = 0.0  # rad
     events: tuple[SensorEvent, ...] = ()
+    n_encoders: int = field(default=2, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "dropout_probability", _pair(self.dropout_probability, "sensor.dropout_probability", 0.0, 1.0))
-        object.__setattr__(self, "spike_probability", _pair(self.spike_probability, "sensor.spike_probability", 0.0, 1.0))
-        object.__setattr__(self, "spike_size", _pair(self.spike_size, "sensor.spike_size", 0.0, math.inf))
+        n = _encoder_count(self.n_encoders)
+        for key, high in (("dropout_probability", 1.0), ("spike_probability", 1.0), ("spike_size", math.inf)):
+            object.__setattr__(self, key, _per_encoder(getattr(self, key), f"sensor.{key}", 0.0, high, n))
         if isinstance(self.events, (str, bytes)) or not hasattr(self.events, "__iter__"):
             raise ConfigError("sensor.events", self.events, "must be a list of SensorEvent ([[sensor.events]] tables)")
         events = tuple(self.events)
         for i, e in enumerate(events):
             if not isinstance(e, SensorEvent):
                 raise ConfigError(f"sensor.events[{i}]", e, "must be a SensorEvent")
+            if e.encoder > n:
+                raise ConfigError(f"sensor.events[{i}].encoder", e.encoder, f"must be an integer in 1..{n}")
         object.__setattr__(self, "events", events)
 
     @property
@@ -109,7 +124,7 @@ class SensorConfig:
         return any(p > 0 for p in self.dropout_probability + self.spike_probability)
 
     @classmethod
-    def from_dict(cls, data, name: str = "sensor") -> "SensorConfig":
+    def from_dict(cls, data, name: str = "sensor", n_encoders: int = 2) -> "SensorConfig":
         """From a scenario's ``[sensor]`` table (keys as the fields; ``events`` an array of tables)."""
         if not isinstance(data, dict):
             raise ConfigError(name, data, "must be a table")
@@ -121,8 +136,8 @@ class SensorConfig:
         if "events" in data:
             if not isinstance(data["events"], (list, tuple)):
                 raise ConfigError(f"{name}.events", data["events"], "must be an array of tables ([[sensor.events]])")
-            kw["events"] = tuple(_event(e, f"{name}.events[{i}]") for i, e in enumerate(data["events"]))
-        return cls(**kw)
+            kw["events"] = tuple(_event(e, f"{name}.events[{i}]", n_encoders) for i, e in enumerate(data["events"]))
+        return cls(**kw, n_encoders=n_encoders)
 
     def to_dict(self) -> dict:
         return {
@@ -133,7 +148,7 @@ class SensorConfig:
         }
 
 
-def _event(data, name: str) -> SensorEvent:
+def _event(data, name: str, n_encoders: int = 2) -> SensorEvent:
     if not isinstance(data, dict):
         raise ConfigError(name, data, "must be a table")
     allowed = ("encoder", "kind", "start", "end", "value")
@@ -143,7 +158,7 @@ def _event(data, name: str) -> SensorEvent:
     for key in ("encoder", "kind"):
         if key not in data:
             raise ConfigError(name, data, f"is incomplete: needs '{key}'")
-    return SensorEvent(**data, where=name)
+    return SensorEvent(**data, where=name, n_encoders=n_encoders)
 
 
 class EncoderSensor:
@@ -152,15 +167,21 @@ class EncoderSensor:
 
     Noise, events and random draws are prepared :data:`fdd_ftc.noise.CHUNK` samples at a time. Without
     ``white`` the block draws its own :class:`~fdd_ftc.noise.WhiteNoise` (columns 2-3): the same numbers as
-    when the loop shares one source between this block and the process noise.
+    when the loop shares one source between this block and the process noise. ``factors``: the scenario's
+    noise factors (an n-joint arm, D38; default the eigen-factors of the schedule's R).
     """
 
-    def __init__(self, schedule, Te: float, config: SensorConfig = SensorConfig(), white: WhiteNoise | None = None):
+    def __init__(self, schedule, Te: float, config: SensorConfig = SensorConfig(), white: WhiteNoise | None = None,
+                 factors: ScheduledFactors | None = None):
         if not isinstance(config, SensorConfig):
             raise ConfigError("sensor", config, "must be a fdd_ftc.sensor.SensorConfig")
         self.config, self.Te = config, float(Te)
-        self._factors = ScheduledFactors(schedule, "R", Te)
-        self._white, self._own = (WhiteNoise(), True) if white is None else (white, False)
+        self._factors = ScheduledFactors(schedule, "R", Te) if factors is None else factors
+        self.n = n = config.n_encoders
+        if self._factors.factors.shape[-1] != n:
+            raise ConfigError("sensor.n_encoders", n, f"must match the noise's {self._factors.factors.shape[-1]} encoders")
+        self._columns = sensor_columns(n)
+        self._white, self._own = (WhiteNoise(width=2 * n), True) if white is None else (white, False)
         kinds = {e.kind for e in config.events}
         self._has_bias, self._has_stuck = "bias" in kinds, "stuck" in kinds
         self._may_drop = "dropout" in kinds or any(p > 0 for p in config.dropout_probability)
@@ -181,11 +202,11 @@ class EncoderSensor:
     def _prepare(self, c: int) -> None:
         """Noise, event masks and random draws of samples c·CHUNK .. (c+1)·CHUNK − 1."""
         k0, k1 = c * CHUNK, (c + 1) * CHUNK
-        z = self._white.chunk(c)[:, :, SENSOR_COLUMNS]
-        self._v = apply_factor(self._factors.rows(k0, k1), z)  # (CHUNK, B, 2), D4
+        z = self._white.chunk(c)[:, :, self._columns]
+        self._v = apply_factor(self._factors.rows(k0, k1), z)  # (CHUNK, B, n), D4
         t = np.arange(k0, k1) * self.Te
-        cfg, B = self.config, z.shape[0]
-        bias, stuck, drop = np.zeros((CHUNK, 2)), np.zeros((CHUNK, 2), bool), np.zeros((CHUNK, 1, 2), bool)
+        cfg, B, n = self.config, z.shape[0], self.n
+        bias, stuck, drop = np.zeros((CHUNK, n)), np.zeros((CHUNK, n), bool), np.zeros((CHUNK, 1, n), bool)
         for e in cfg.events:
             on = e.active(t)
             if e.kind == "bias":
@@ -198,21 +219,21 @@ class EncoderSensor:
         self._stuck = stuck if self._has_stuck else None
         self._spike = None
         if cfg.random:
-            u = np.stack([r.random((CHUNK, 3, 2)) for r in self._rngs], 1)  # (CHUNK, B, [dropout, spike, sign], 2)
+            u = np.stack([r.random((CHUNK, 3, n)) for r in self._rngs], 1)  # (CHUNK, B, [dropout, spike, sign], n)
             drop = drop | (u[:, :, 0] < np.array(cfg.dropout_probability))
             if self._may_spike:
                 hit = u[:, :, 1] < np.array(cfg.spike_probability)
                 self._spike = np.where(hit, np.where(u[:, :, 2] < 0.5, 1.0, -1.0) * np.array(cfg.spike_size), 0.0)
-        self._drop = np.broadcast_to(drop, (CHUNK, B, 2)) if self._may_drop else None
+        self._drop = np.broadcast_to(drop, (CHUNK, B, n)) if self._may_drop else None
         self._chunk = c
 
     @property
     def plain(self) -> bool:
-        """True when the block only adds the D4 noise (no events, spikes or dropouts): ``y_k = [θ1, θ2]_k + v_k``."""
+        """True when the block only adds the D4 noise (no events, spikes or dropouts): ``y_k = θ_k + v_k``."""
         return not (self.config.events or self._may_drop or self._may_spike)
 
     def plain_noise_chunk(self, c: int) -> np.ndarray:
-        """``v_k`` (CHUNK, B, 2) of samples c·CHUNK .. (c+1)·CHUNK − 1 of a :attr:`plain` sensor, the numbers its
+        """``v_k`` (CHUNK, B, n) of samples c·CHUNK .. (c+1)·CHUNK − 1 of a :attr:`plain` sensor, the numbers its
         calls add (the compiled closed loop of `fdd_ftc.kernels.closed_loop` adds them itself)."""
         if not self.plain:
             raise RuntimeError("plain_noise_chunk: this sensor has events, spikes or dropouts")
@@ -225,7 +246,7 @@ class EncoderSensor:
         if c != self._chunk:
             self._prepare(c)
         self._k += 1
-        y = x[:, :2] + self._v[j]  # D4
+        y = x[:, : self.n] + self._v[j]  # D4
         if self._bias is not None:
             y += self._bias[j]
         if self._stuck is not None:
