@@ -4,7 +4,7 @@
 - the NTSC gains E4 and E5 use and where they came from (:func:`ntsc_gains`): a ``--gains FILE``, the
   gains E7 tuned earlier in the same invocation, or E7's tuning run here (never a file an earlier run left
   in ``--out``);
-- the E1/E2 claims on RMSE and the A-EKF's noise-estimate table;
+- the E1/E2 claims on RMSE and the A-EKF's noise-estimate table; the claim criteria E4, E5 and E8 share;
 - drawing helpers and colours of the recordings.
 """
 
@@ -33,6 +33,11 @@ from ..style import STYLES, viewer_color
 
 E3_Q, E3_R = E3_TRUE_Q, E3_TRUE_R  # E3's true noise (SPEC §5), also the plant noise of E4 and E5
 ALPHA = 0.05  # significance level of every one-sided test in the claims
+# claim criteria shared by E4, E5 and E8 (each written once here)
+TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (E5, E8; 1 rad reference amplitude in E5)
+CHATTER_FREE, CHATTERS = 1.5, 5.0  # torque total variation / u_ref's: at most (chattering-free), at least (chatters) (E4, E8)
+FAULT_RMSE_RATIO = 2.0  # without FTC some faulty window's RMSE exceeds this x the fault-free one; with FTC none does (E5, E8)
+IDEAL_RMSE_RATIO = 1.5  # the FDD-in-the-loop FTC's RMSE at most this x the ideal-fault-knowledge one (E5, E8)
 
 # the arm drawings' colours in the recordings: the figures' colours (`fdd_ftc.style`, one source for both)
 COLORS = {k: viewer_color(k) for k in STYLES}

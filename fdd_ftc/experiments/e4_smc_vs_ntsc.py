@@ -46,7 +46,7 @@ from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import fault_events
 from ..scenario import Scenario
-from .common import COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, log_more_runs, ntsc_gains
+from .common import CHATTER_FREE, CHATTERS, COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, log_more_runs, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=5.0, seeds=2), "paper": dict(horizon=20.0, seeds=20)}
@@ -158,9 +158,6 @@ def blueprint() -> rrb.Blueprint:
 
 
 # -- claims ----------------------------------------------------------------------------------------------
-
-
-CHATTER_FREE, CHATTERS = 1.5, 5.0  # torque total variation / u_ref's: at most (chattering-free), at least (chatters)
 
 
 def _chattering_claim(cid: str, case: str, what: str, mets: dict, u_ref_tv: np.ndarray) -> Claim:

@@ -72,12 +72,11 @@ from ..scenario import Scenario
 from ..sim_views import fault_events
 from .common import E5_FILTER as FILTER, E5_FILTER_Q0 as FILTER_Q0, E5_PROFILES as PROFILES
 from .common import e5_filter_settings as filter_settings, e5_scenario as scenario
-from .common import (COLORS, E3_Q, E3_R, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
+from .common import (COLORS, E3_Q, E3_R, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
                      ntsc_gains, usable_thresholds)
 from .registry import ExperimentResult, RunContext, experiment
 from .roc_report import roc_claims, roc_results, roc_table
 
-TRACK_RMSE = 0.05  # rad: a window's RMSE below this counts as "tracking" (claims; 1 rad reference amplitude)
 
 
 @dataclass(frozen=True)
@@ -238,7 +237,7 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
             "e5-no-ftc-degrades", "Without FTC, the NTSC's tracking degrades after the actuator faults (Sec. II-D)",
             {"pre": Measurement(rm("ntsc", pre), f"NTSC fault-free RMSE {pre}", "rad"),
              "ratio": Measurement(per_window("ntsc") / rm("ntsc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)")},
-            AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", 2.0, over="any"))),
+            AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", FAULT_RMSE_RATIO, over="any"))),
             "NTSC without FTC, A-AEKF state feedback: RMSE per faulty window / fault-free RMSE (window x joint) {ratio}; "
             "fault-free RMSE {pre} rad",
             notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds. The loop must track before the faults "
@@ -252,7 +251,7 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
                 {"ratio": Measurement(per_window(v) / rm(v, pre), "RMSE per faulty window / fault-free RMSE (window, joint)"),
                  "faulty": Measurement(per_window(v), "RMSE per faulty window (window, joint)", "rad"),
                  "pre": Measurement(rm(v, pre), "fault-free RMSE", "rad")},
-                AllOf((Compare("ratio", "<=", 2.0), Compare("faulty", "<", TRACK_RMSE))),
+                AllOf((Compare("ratio", "<=", FAULT_RMSE_RATIO), Compare("faulty", "<", TRACK_RMSE))),
                 f"{VARIANTS[v].label}: RMSE per faulty window / fault-free RMSE (window x joint) {{ratio}}; absolute RMSE "
                 "fault-free {pre} rad, per faulty window {faulty} rad",
                 notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds.",
@@ -269,7 +268,7 @@ def _claims(wm: dict, wins, names, seeds, fdd: dict) -> list[Claim]:
         claims.append(Claim(
             "e5-close-to-ideal",
             "With the A-AEKF and the decision logic in the loop, NTSC-FTC performs close to FTC with perfect fault knowledge",
-            ms, AllOf((Compare("ratio", "<=", 1.5), Compare("faulty", "<", TRACK_RMSE))), template,
+            ms, AllOf((Compare("ratio", "<=", IDEAL_RMSE_RATIO), Compare("faulty", "<", TRACK_RMSE))), template,
             notes=f"Faulty windows {windows_text}; per joint, mean of {n} seeds; the loop must also track at all "
                   f"(RMSE < {TRACK_RMSE} rad).",
         ))

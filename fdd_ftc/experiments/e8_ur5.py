@@ -29,8 +29,9 @@ the start-up and chattering), ``ftc`` (closed loop with the A-AEKF and the decis
 fed back: NTSC without FTC, NTSC-FTC, and NTSC-FTC with ideal fault knowledge and the true state).
 
 Windows (fractions of H): start-up [0, 0.1), fault-free [0.1, 0.3), ρ3 only [0.3, 0.5), both [0.5, 0.8),
-ρ2 only [0.8, 1]. Claims as data, criteria those of E1/E3/E4/E5 (constants restated here; no experiment
-imports another), and ``e8-generalises``: all of them at once.
+ρ2 only [0.8, 1]. Claims as data, criteria those of E1/E3/E4/E5 (the shared constants in `.common`; no
+experiment imports another), and ``e8-generalises``: all of them at once. Figure ``e8_ur5``
+(`fdd_ftc.figures.arm_fdd_ftc`): ρ̂ on the faulted actuators and the closed loops' tracking-error norm, seed 0.
 
 Recording ``e8.rrd``: ``arm/<variant>`` the arm in 3-D (base, joint origins and tool0 from pinocchio's
 forward kinematics as a line strip, 50 Hz; ``arm/reference`` on θd), ``fault/true/rho<i>``,
@@ -62,12 +63,13 @@ from ..estimation.ekf import FilterConfig
 from ..estimation.evaluation import paired_lower
 from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time, rho_rmse_steady
 from ..estimation.run import run_filter
+from ..figures import arm_fdd_ftc
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
 from ..recording import Recording
 from ..reference import Reference
 from ..reports import Table, summarise
 from ..scenario import Fault
-from .common import ALPHA, COLORS, divergence_text
+from .common import ALPHA, CHATTER_FREE, CHATTERS, COLORS, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, divergence_text
 from .registry import ExperimentResult, RunContext, experiment
 
 ROBOT = "ur5"
@@ -79,8 +81,6 @@ X0_ERROR = 0.1  # rad, initial position error on every joint
 FEASIBLE_SHARE = 0.3  # the exact-tracking torque must stay within this share of each limit (set-up check)
 STARTUP = 0.1  # fraction of H: the filters' start-up transient (D12's 2 s of 20 s)
 WINDOWS = ((0.1, 0.3, "fault-free"), (0.3, 0.5, "ρ3 only"), (0.5, 0.8, "ρ2 and ρ3"), (0.8, 1.0, "ρ2 only"))
-TRACK_RMSE = 0.05  # rad (E5's): a window's RMSE below this counts as tracking
-CHATTER_FREE, CHATTERS = 1.5, 5.0  # E4's: torque total variation / u_ref's
 FILTER_SETTINGS = dict(Q0=ASSUMED_COVARIANCE, R0=ASSUMED_COVARIANCE)  # E3's assumed covariances (SPEC §5)
 
 
@@ -214,7 +214,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
     path = ctx.rrd_path("e8")
     _record(ctx, path, sc, rec_fault, fdd, loop)
-    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds,
+    figures = {} if ctx.study else {"e8_ur5": arm_fdd_ftc(rec_fault.t, rec_fault.rho, {k: r.rho_hat for k, (r, _, _) in fdd.items()},
+                                                         thresholds, loop, sc.faults, seed=int(seeds[0]))}
+    return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures,
                             inputs={"arm": f"{ROBOT} (example-robot-data URDF through pinocchio)",
                                     "calibration seeds": ", ".join(map(str, cal_seeds))})
 
@@ -350,14 +352,14 @@ def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
         "e8-no-ftc-degrades", "UR5: without FTC, the NTSC's tracking degrades after the actuator faults",
         {"pre": Measurement(mean("ntsc", pre), "NTSC fault-free RMSE", "rad"),
          "ratio": Measurement(per_window("ntsc") / mean("ntsc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)")},
-        AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", 2.0, over="any"))),
+        AllOf((Compare("pre", "<", TRACK_RMSE), Compare("ratio", ">", FAULT_RMSE_RATIO, over="any"))),
         "NTSC without FTC, A-AEKF feedback: RMSE per faulty window / fault-free {ratio}; fault-free RMSE {pre} rad",
     ))
     claims.append(Claim(
         "e8-ftc-keeps-tracking", "UR5: NTSC-FTC with the A-AEKF and the decision in the loop keeps tracking after the faults",
         {"ratio": Measurement(per_window("ntsc_ftc") / mean("ntsc_ftc", pre), "RMSE per faulty window / fault-free RMSE (window, joint)"),
          "faulty": Measurement(per_window("ntsc_ftc"), "RMSE per faulty window (window, joint)", "rad")},
-        AllOf((Compare("ratio", "<=", 2.0), Compare("faulty", "<", TRACK_RMSE))),
+        AllOf((Compare("ratio", "<=", FAULT_RMSE_RATIO), Compare("faulty", "<", TRACK_RMSE))),
         "NTSC-FTC, A-AEKF + decision: RMSE per faulty window / fault-free {ratio}; RMSE per faulty window {faulty} rad",
     ))
     claims.append(Claim(
@@ -365,7 +367,7 @@ def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
         {"ratio": Measurement(per_window("ntsc_ftc") / per_window("ntsc_ftc_ideal"), "RMSE ntsc_ftc / ntsc_ftc_ideal (window, joint)"),
          "faulty": Measurement(per_window("ntsc_ftc"), "ntsc_ftc RMSE per faulty window (window, joint)", "rad"),
          "ideal": Measurement(per_window("ntsc_ftc_ideal"), "ideal RMSE per faulty window (window, joint)", "rad")},
-        AllOf((Compare("ratio", "<=", 1.5), Compare("faulty", "<", TRACK_RMSE))),
+        AllOf((Compare("ratio", "<=", IDEAL_RMSE_RATIO), Compare("faulty", "<", TRACK_RMSE))),
         "RMSE ntsc_ftc / ideal per faulty window (window x joint): {ratio}; ntsc_ftc {faulty} rad, ideal {ideal} rad",
     ))
     # all of them at once

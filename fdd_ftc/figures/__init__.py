@@ -12,6 +12,7 @@ function                                figure                       input
 :func:`fault_estimates`                 Fig. 6 (E3)                   t, true ρ, ``{filter: ρ̂ (B, N, 2)}``, Th, flags
 :func:`controller_comparison`           E4                            ``{controller: SimResult}``
 :func:`active_ftc`                      E5                            ``{variant: SimResult}``, faults
+:func:`arm_fdd_ftc`                     E8 (n-joint arm)              t, true ρ, ``{filter: ρ̂}``, Th, ``{variant: ArmSimResult}``
 :func:`benchmark_convergence`           Table 3 (E6)                  ``{(function, algorithm): [best-so-far]}``, f_min
 :func:`claims_summary`                  all claims                    ``[(experiment, claim id, verdict)]``
 :func:`claims_matrix`                   claims x readings             DataFrame of verdicts (+ numbers)
@@ -21,6 +22,7 @@ function                                figure                       input
 >>> save_figure(state_estimates(sim, {"ekf": ekf, "a_ekf": a_ekf}), "fig4.png")   # doctest: +SKIP
 """
 
+from .arm import arm_fdd_ftc
 from .canvas import DPI, MAX_BYTES, WIDTH_PX, png_bytes, save_figure
 from .claims import claims_matrix, claims_summary
 from .control import active_ftc, controller_comparison
@@ -29,6 +31,6 @@ from .faults import fault_estimates
 from .optimisation import benchmark_convergence, tuning_convergence
 
 __all__ = [
-    "DPI", "MAX_BYTES", "WIDTH_PX", "active_ftc", "benchmark_convergence", "claims_matrix", "claims_summary",
+    "DPI", "MAX_BYTES", "WIDTH_PX", "active_ftc", "arm_fdd_ftc", "benchmark_convergence", "claims_matrix", "claims_summary",
     "controller_comparison", "fault_estimates", "png_bytes", "save_figure", "state_estimates", "tuning_convergence",
 ]
