@@ -204,6 +204,7 @@ def test_e8_quick_runs_and_writes_its_tables_claims_and_recording(tmp_path, monk
     names = {p.name for p in written}
     for stem in ("e8_setup", "e8_estimation", "e8_fdd", "e8_control", "e8_ftc"):
         assert f"{stem}.csv" in names and f"{stem}.md" in names
+    assert "e8_ur5.png" in names  # the E8 figure (fdd_ftc.figures.arm_fdd_ftc)
     ids = {c.id for c in result.claims}
     assert {"e8-estimation", "e8-fdd", "e8-ntsc-vs-smc", "e8-close-to-ideal", "e8-generalises"} <= ids
     assert all(c.verdict in VERDICTS for c in result.claims)
