@@ -19,7 +19,7 @@ from .. import style
 from ..errors import ConfigError
 from .canvas import decimate, figure_style, new_figure
 from .control import _check_results, _fault_times, _mark_faults
-from .faults import RHO_YLIM
+from .faults import RHO_YLIM, _widest_first
 
 
 def arm_fdd_ftc(t, rho_true, rho_hat: dict, thresholds: dict, loop: dict, faults, *, run: int = 0,
@@ -55,8 +55,8 @@ def arm_fdd_ftc(t, rho_true, rho_hat: dict, thresholds: dict, loop: dict, faults
         grid = fig.add_gridspec(2, len(faulted), height_ratios=[1.0, 1.1])
         for col, act in enumerate(faulted):
             ax, i = fig.add_subplot(grid[0, col]), act - 1
-            for name, r in rho_hat.items():
-                ax.plot(*decimate(t, np.asarray(r)[run, :, i]), color=style.mpl_color(name), lw=1.0,
+            for name in _widest_first({k: np.asarray(r) for k, r in rho_hat.items()}, i):  # a tighter estimate on top
+                ax.plot(*decimate(t, np.asarray(rho_hat[name])[run, :, i]), color=style.mpl_color(name), lw=1.0,
                         label=f"{style.label(name)} ρ̂")
                 th = float(np.asarray(thresholds[name])[i])
                 if np.isfinite(th):
@@ -69,16 +69,21 @@ def arm_fdd_ftc(t, rho_true, rho_hat: dict, thresholds: dict, loop: dict, faults
             ax.set_ylabel(rf"$\rho_{{{act}}}$, $\hat{{\rho}}_{{{act}}}$ [-]")
             ax.set_xlabel("time t [s]")
             if col == 0:
-                ax.legend(loc="upper left", fontsize=7, ncol=2)
+                handles, labels = ax.get_legend_handles_labels()
+                order = sorted(range(len(labels)), key=lambda k: labels[k] != "true ρ")  # the truth first
+                fig.legend([handles[k] for k in order], [labels[k] for k in order], loc="outside upper center",
+                           ncol=len(labels), fontsize=7)
         ax = fig.add_subplot(grid[1, :])
-        for v, r in loop.items():
+        for k, (v, r) in enumerate(loop.items()):
             e = np.linalg.norm(np.asarray(r.error)[run], axis=-1)
             st = style.method_style(v)
-            ax.plot(*decimate(t, e), color=style.mpl_color(v), lw=1.1, ls="--" if st.dashed else "-", label=st.label)
+            # earlier lines wider: a variant that coincides with another (no flag raised) stays visible
+            ax.plot(*decimate(t, e), color=style.mpl_color(v), lw=1.1 + 1.2 * (len(loop) - 1 - k), ls="--" if st.dashed else "-",
+                    label=st.label)
         for act in faulted:
             _mark_faults(ax, [f for f in faults if _fault_times(f)[0] == act], act, float(t[-1]), text=True)
         ax.set_yscale("log")
         ax.set_ylabel(r"$\|\theta - \theta_d\|$ [rad]")
         ax.set_xlabel("time t [s]")
-        ax.legend(loc="lower right", fontsize=7)
+        ax.legend(loc="center right", fontsize=7)
     return fig
