@@ -68,6 +68,9 @@ def robot_urdf(name: str) -> Path:
     return robots_dir() / ROBOTS[name][0]
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _limit(v: float, lo: float = 0.0) -> float:
     return float(v) if math.isfinite(v) and v > lo else math.inf
 
@@ -147,10 +150,13 @@ class PinocchioArm(ArmModel):
         """The inputs as float64 (B, n) arrays with unit-stride rows, and their leading shape (no copy when
         they already are, e.g. the column slices ``x[:, :n]``, ``x[:, n:]`` of a state)."""
         n = self.n
-        first = arrays[0]
-        if all(isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == first.shape
-               and a.ndim == 2 and a.strides[1] == 8 for a in arrays) and first.shape[-1:] == (n,):
-            return first.shape[:-1], list(arrays)
+        shape = getattr(arrays[0], "shape", None)
+        if shape is not None and len(shape) == 2 and shape[1] == n:  # the filters' and loops' case, checked cheaply
+            for a in arrays:  # (a loop, not all(...): this runs several times per sample)
+                if type(a) is not np.ndarray or a.dtype is not _F64 or a.shape != shape or a.strides[1] != 8:
+                    break
+            else:
+                return shape[:-1], list(arrays)
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
         if arrays[0].shape[-1:] != (n,):
             raise ConfigError("q", arrays[0].shape, f"joint arrays must have last axis n = {n}")
@@ -187,6 +193,8 @@ class PinocchioArm(ArmModel):
             # the returned arrays are views of pinocchio's data: copied out before the next run
             dq_i, dv_i, mi = pin.computeABADerivatives(m, d, Q[i], V[i], T[i])
             ddq[i], d_q[i], d_dq[i], minv[i] = d.ddq, dq_i, dv_i, mi
+        if lead == (B,):
+            return ForwardDerivatives(ddq, d_q, d_dq, minv)
         return ForwardDerivatives(ddq.reshape(lead + (n,)), d_q.reshape(lead + (n, n)),
                                   d_dq.reshape(lead + (n, n)), minv.reshape(lead + (n, n)))
 
