@@ -71,17 +71,33 @@ def test_ur5_augmented_euler_map_batch100(benchmark, ur5):
 
 @pytest.mark.parametrize("B", [1, 100])
 def test_ur5_a_aekf_step(benchmark, ur5, B):
-    """One A-AEKF step on the UR5 (18 states, 6 encoders; numpy reference path over PinocchioArm) per run,
-    vs filterpy's bare EKF step of the same size (18 states, 6 measurements, linear F and H)."""
+    """One A-AEKF step on the UR5 (18 states, 6 encoders; pinocchio's derivatives, the compiled filter
+    `kernels.ekf_step.ekf_step_arm`) per run, vs filterpy's bare EKF step of the same size (18 states, 6
+    measurements, linear F and H). The filter steps through E8's fault-free record (computed torque, 0.2 s),
+    restarting at its end: constant random inputs drive the state far out (|θ̂| ~ 1e10 after 1000 steps),
+    where pinocchio's sin/cos alone take 10x longer and the time depends on how long the timer ran."""
     from harness import filterpy_bare_step
 
+    from fdd_ftc.arm_loop import simulate_arm
+    from fdd_ftc.control.computed_torque import ComputedTorque
     from fdd_ftc.estimation.ekf import FilterConfig
+    from fdd_ftc.experiments.e8_ur5 import e8_scenario
 
+    rec = simulate_arm(e8_scenario(2.0, range(B), faults=False).with_(horizon=0.2), ComputedTorque(arm=ur5))
+    u, y, N = np.ascontiguousarray(rec.u_applied), np.ascontiguousarray(rec.y), rec.t.size
     filt = FilterConfig(name="a_aekf", arm=ur5, Q0=1e-20, R0=1e-20).build()
     filt.reset(B)
-    rng = np.random.default_rng(1)
-    u, y = rng.normal(size=(B, 6)) * 10, rng.normal(size=(B, 6)) * 0.1
-    compare(benchmark, f"ur5_a_aekf_step_batch{B}", lambda: filt.step(u, y), filterpy_bare_step(18, 6), per=B)
+    at = [0]
+
+    def step():
+        k = at[0]
+        if k == N - 1:
+            filt.reset(B)
+            k = 0
+        filt.step(u[:, k], y[:, k + 1])
+        at[0] = k + 1
+
+    compare(benchmark, f"ur5_a_aekf_step_batch{B}", step, filterpy_bare_step(18, 6), per=B)
 
 
 @pytest.mark.parametrize("B", [1, 100])
