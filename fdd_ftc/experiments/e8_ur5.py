@@ -33,7 +33,7 @@ Windows (fractions of H): start-up [0, 0.1), fault-free [0.1, 0.3), ρ3 only [0.
 experiment imports another), and ``e8-generalises``: all of them at once. Figure ``e8_ur5``
 (`fdd_ftc.figures.arm_fdd_ftc`): ρ̂ on the faulted actuators and the closed loops' tracking-error norm, seed 0.
 
-Contenders (issue 16, `fdd_ftc.experiments.e8_contenders`, D36, D37): estimator contenders on the same records
+Contenders (issue 16, `fdd_ftc.experiments.ur5_contenders`, D36, D37): estimator contenders on the same records
 (rows in ``e8_estimation``, ``e8_fdd``, their D12 thresholds in ``e8_setup``), controller contenders in the control
 part (``e8_control``); a contender that cannot run on the UR5 is its rows' error text.
 
@@ -234,7 +234,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     tables = _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains)
     claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
     # contenders (issue 16, D36, D37): the same records, seeds and criteria; rows after the paper's methods
-    from .e8_contenders import run_contenders
+    from .ur5_contenders import run_contenders
 
     cont = run_contenders(ctx, sc, sc_free, rec_free, rec_fault, cal_run, est_rmse, fdd, ctrl, u_ref_tv)
     tables = cont.tables(tables)

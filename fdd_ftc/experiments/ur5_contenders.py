@@ -14,6 +14,9 @@ The estimation problem carries the UR5 (``EstimationProblem.arm``), so ``problem
 (the one E8's filters use) and the shapes are ``(S, N, 2n)`` / ``(S, N, 3n)``. A contender that raises, returns
 the wrong shape (a 2-DoF controller's torque) or diverges is its rows' status; the paper's rows, claims and
 recording do not change. Without contenders every function here adds nothing.
+
+Not an experiment module (no ``eN_`` name): a part of E8 that reads E8's row and metric helpers, called by
+``e8_ur5.run`` (experiments import no other experiment, tests/test_experiment_imports.py).
 """
 
 from __future__ import annotations
