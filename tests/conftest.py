@@ -54,3 +54,18 @@ def dask_address():
         yield cluster.scheduler_address
     finally:
         cluster.close()
+
+
+# `make mutants` (tools/mutmut_run.py) sets FDD_FTC_MUTANTS=1: tests that run the package in a subprocess (the CLI,
+# rerun, a Dask cluster) never execute the mutant in the process mutmut watches and cost minutes each, so they
+# are left out of its selection; `make test` runs them as always.
+_SUBPROCESS_FIXTURES = {"fdd_ftc_cli", "rerun_cli", "dask_address"}
+
+
+def pytest_collection_modifyitems(config, items):
+    if os.environ.get("FDD_FTC_MUTANTS") != "1":
+        return
+    kept = [item for item in items if not _SUBPROCESS_FIXTURES & set(getattr(item, "fixturenames", ()))]
+    if len(kept) < len(items):
+        config.hook.pytest_deselected(items=[item for item in items if item not in kept])
+        items[:] = kept

@@ -1,0 +1,72 @@
+"""`mutmut` (pinned 3.8.1, make mutants) that also mutates the package's numba kernels.
+
+mutmut 3 skips every decorated function (its trampolines are copies of the function, and a decorator runs at
+definition time), so the ``@njit(...)`` kernels -- the arithmetic the paper's tables come from -- would get no
+mutant at all. Under ``NUMBA_DISABLE_JIT=1`` (set by `make mutants`) ``njit(...)`` returns the Python function
+unchanged, so a kernel's trampoline and its mutated copies are plain Python functions like any other, and the
+decorator is harmless. This wrapper lifts the skip for functions whose only decorators are ``njit``/``njit(...)``
+and runs mutmut's own command line; the decorator's arguments are still never mutated (mutmut skips
+``Decorator`` nodes), and ``# pragma: no mutate`` still applies. mutmut forks its workers, so the patch reaches
+them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import libcst as cst
+from mutmut.mutation import file_mutation
+
+_original_skip = file_mutation.MutationVisitor._skip_node_and_children
+
+
+def _is_njit(decorator: cst.Decorator) -> bool:
+    d = decorator.decorator
+    name = d.func if isinstance(d, cst.Call) else d
+    return isinstance(name, cst.Name) and name.value == "njit"
+
+
+def _skip_node_and_children(self, node: cst.CSTNode) -> bool:
+    if isinstance(node, cst.FunctionDef) and node.decorators and all(map(_is_njit, node.decorators)):
+        # judged as the same function without its decorator (pragmas, never-mutate names); its children as usual
+        return _original_skip(self, node.with_changes(decorators=[])) or _pragma_skipped(self, node)
+    return _original_skip(self, node)
+
+
+def _pragma_skipped(self, node: cst.FunctionDef) -> bool:
+    position = self.get_metadata(file_mutation.PositionProvider, node, None)
+    if position and position.start.line in self._ignored_node_lines:
+        self.ignored_functions.add(node.name.value)
+        return True
+    return False
+
+
+WALL_LOG = Path("mutants") / "wall_times.jsonl"  # one line per `run`, read by tools/mutants_report.py
+
+
+def main(argv: list[str]) -> int:
+    if os.environ.get("NUMBA_DISABLE_JIT") != "1":
+        # compiled, a kernel's trampoline would be compiled by numba, which cannot call mutmut's Python dispatch
+        print("tools/mutmut_run.py: set NUMBA_DISABLE_JIT=1 (the kernels' mutants run as Python)", file=sys.stderr)
+        return 2
+    file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
+    from mutmut.__main__ import cli
+
+    start = time.monotonic()
+    try:
+        cli.main(args=argv, prog_name="mutmut", standalone_mode=False)
+    finally:
+        if argv[:1] == ["run"]:
+            WALL_LOG.parent.mkdir(exist_ok=True)
+            with WALL_LOG.open("a", encoding="utf-8") as f:
+                f.write(json.dumps({"args": argv[1:], "seconds": round(time.monotonic() - start, 1),
+                                    "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
