@@ -39,18 +39,19 @@ bench: $(STAMP)
 bench-compare: bench
 	$(BIN)/python benchmarks/compare.py benchmarks/baseline.json benchmarks/results/latest.json
 
-# mutation testing of the core modules ([tool.mutmut] in pyproject.toml, D34; slow, not part of `make test`): kill
-# rate, survivors and the equivalent ones (tools/mutants_equivalent.toml) to reports/mutants.md. The kernels run as
-# Python (NUMBA_DISABLE_JIT=1) so they can be mutated; one worker, niced (the machine is shared).
-# MUTANTS="fdd_ftc.claims.* fdd_ftc.plant.*" runs only those mutants (module by module; results accumulate in
-# mutants/ until `rm -rf mutants`); MUTANTS_FRESH=0 keeps mutants/ from an earlier run.
-MUTANTS ?=
-MUTANTS_FRESH ?= 1
+# mutation testing of the core modules (D34; slow, not part of `make test`), group by group ([tool.fdd_ftc.mutants]
+# in pyproject.toml, each in mutants/<group>/): kill rate, survivors and the equivalent ones
+# (tools/mutants_equivalent.toml) to reports/mutants.md. The kernels run as Python (NUMBA_DISABLE_JIT=1) so they
+# can be mutated; one worker, niced (the machine is shared). GROUPS="claims control" runs some groups; a group's
+# earlier results are replaced, the other groups' kept.
+GROUPS ?= claims decision control optim plant ekf estimation optim_rest loop_kernel
 MUTANT_JOBS ?= 1
 mutants: $(STAMP)
 	$(BIN)/python -m pip install --quiet "mutmut==3.8.1"
-	$(if $(filter 1,$(MUTANTS_FRESH)),rm -rf mutants)
-	mkdir -p mutants; FDD_FTC_MUTANTS=1 NUMBA_DISABLE_JIT=1 nice -n 19 $(BIN)/python tools/mutmut_run.py run --max-children $(MUTANT_JOBS) $(MUTANTS) >> mutants/run.log 2>&1 || true
+	for g in $(GROUPS); do rm -rf mutants/$$g/mutants; mkdir -p mutants/$$g; \
+	  FDD_FTC_MUTANTS=1 NUMBA_DISABLE_JIT=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g run \
+	    --max-children $(MUTANT_JOBS) > mutants/$$g/run.log 2>&1 || echo "make mutants: group $$g failed (mutants/$$g/run.log)"; \
+	done
 	$(BIN)/python tools/mutants_report.py reports/mutants.md
 
 clean:

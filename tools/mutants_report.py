@@ -1,30 +1,148 @@
-"""Write the kill rate and the surviving mutants of the last `mutmut run` to a Markdown report (make mutants)."""
+"""Write the outcome of `make mutants` to a Markdown report (reports/mutants.md), per module.
+
+Reads mutmut's own result files under mutants/ (the ``.meta`` file of each mutated source), the wall time of
+each run (mutants/wall_times.jsonl, written by tools/mutmut_run.py) and the mutants judged equivalent
+(tools/mutants_equivalent.toml). An equivalent mutant is matched by its function and its change (the removed and
+added source lines), not by mutmut's number, so an entry survives edits elsewhere in the function; an entry that
+matches no surviving mutant is reported as stale, and a mutant counts as equivalent only while it survives.
+
+Counted as detected: killed, timeout (the mutant made the tests run past mutmut's CPU limit) and segfault
+(killed by that limit). Not detected: survived and "no tests" (no selected test calls the function). The kill
+rate is detected / (mutants judged - equivalent).
+"""
+
+from __future__ import annotations
 
 import collections
-import subprocess
+import json
 import sys
+import tomllib
 from pathlib import Path
+
+from mutmut.mutation.data import SourceFileMutationData
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+from mutmut.stats import status_by_exit_code
+from mutmut.utils.file_utils import walk_mutatable_files
+
+EQUIVALENT_FILE = Path("tools/mutants_equivalent.toml")
+DETECTED = ("killed", "timeout", "segfault")
+UNDETECTED = ("survived", "no tests")
+TARGET = 95.0  # % of the non-equivalent mutants (issue 17)
+
+
+def change_of(diff: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The removed and added lines of a mutant's diff, stripped (the key an equivalent entry is matched by)."""
+    body = [line for line in diff.splitlines() if not line.startswith(("---", "+++", "@@"))]
+    return (tuple(line[1:].strip() for line in body if line.startswith("-")),
+            tuple(line[1:].strip() for line in body if line.startswith("+")))
+
+
+def _cell(lines: tuple[str, ...]) -> str:
+    return " / ".join(lines).replace("|", "\\|")  # a pipe would end the table cell
+
+
+def function_of(mutant: str) -> str:
+    return mutant.rsplit("__mutmut_", 1)[0]
+
+
+def load_equivalents(path: Path = EQUIVALENT_FILE) -> list[dict]:
+    if not path.exists():
+        return []
+    entries = tomllib.loads(path.read_text(encoding="utf-8")).get("equivalent", [])
+    for e in entries:
+        missing = {"function", "removed", "added", "reason"} - set(e)
+        if missing:
+            raise SystemExit(f"{path}: entry {e.get('function', '?')} lacks {sorted(missing)}")
+    return entries
+
+
+def collect() -> dict[str, dict[str, str]]:
+    """module path -> {mutant name: status} for every mutated file."""
+    out = {}
+    for path in walk_mutatable_files():
+        data = SourceFileMutationData(path=path)
+        data.load()
+        if data.exit_code_by_key:
+            out[str(path)] = {k: status_by_exit_code[v] for k, v in data.exit_code_by_key.items()}
+    return out
 
 
 def main(out: str) -> int:
-    done = subprocess.run([str(Path(sys.executable).parent / "mutmut"), "results", "--all", "true"],
-                          capture_output=True, text=True)
-    rows = [line.strip().rsplit(": ", 1) for line in done.stdout.splitlines() if ": " in line]
-    status = collections.Counter(s for _, s in rows)
-    killed, survived = status.get("killed", 0), status.get("survived", 0)
-    judged = killed + survived
-    per_function = collections.Counter(name.rsplit("__mutmut_", 1)[0] for name, s in rows if s == "survived")
+    if not Path("mutants").is_dir():
+        print("tools/mutants_report.py: no mutants/ directory (run `make mutants` first)", file=sys.stderr)
+        return 1
+    by_module = collect()
+    equivalents = load_equivalents()
+    used = [False] * len(equivalents)
+    rows, survivors, totals = [], [], collections.Counter()
+    for module, statuses in sorted(by_module.items()):
+        count = collections.Counter(statuses.values())
+        equivalent = 0
+        for name, status in sorted(statuses.items()):
+            if status not in UNDETECTED:
+                continue
+            removed, added = change_of(get_diff_for_mutant(name, path=module))
+            hit = next((i for i, e in enumerate(equivalents) if e["function"] == function_of(name)
+                        and tuple(e["removed"]) == removed and tuple(e["added"]) == added), None)
+            if hit is not None:
+                used[hit] = True
+                equivalent += 1
+                survivors.append((module, name, status, removed, added, equivalents[hit]["reason"]))
+            else:
+                survivors.append((module, name, status, removed, added, None))
+        detected = sum(count[s] for s in DETECTED)
+        undetected = sum(count[s] for s in UNDETECTED)
+        unjudged = len(statuses) - detected - undetected
+        judged = detected + undetected - equivalent
+        rate = f"{100 * detected / judged:.1f} %" if judged else "n/a (nothing judged)"
+        rows.append(f"| `{module}` | {len(statuses)} | {count['killed']} | {count['timeout'] + count['segfault']} "
+                    f"| {count['survived']} | {count['no tests']} | {equivalent} | {unjudged} | {rate} |")
+        totals.update(mutants=len(statuses), detected=detected, undetected=undetected, equivalent=equivalent,
+                      unjudged=unjudged, killed=count["killed"], timeout=count["timeout"] + count["segfault"],
+                      survived=count["survived"], notests=count["no tests"])
+    judged = totals["detected"] + totals["undetected"] - totals["equivalent"]
+    rate = 100 * totals["detected"] / judged if judged else float("nan")
+    walls = []
+    wall_log = Path("mutants") / "wall_times.jsonl"
+    if wall_log.exists():
+        walls = [json.loads(line) for line in wall_log.read_text(encoding="utf-8").splitlines() if line.strip()]
     lines = [
-        "# Mutation testing (make mutants)", "",
-        f"- mutants: {len(rows)}; killed {killed}, survived {survived}, other {dict((k, v) for k, v in status.items() if k not in ('killed', 'survived'))}",
-        f"- kill rate: {100 * killed / judged:.1f} % of the judged mutants" if judged else "- kill rate: no mutant judged",
-        "", "| function | surviving mutants |", "|---|---|",
-        *[f"| `{f}` | {n} |" for f, n in per_function.most_common()], "",
-        "`mutmut show NAME` prints a mutant; `mutmut results` lists them all.", "",
+        "# Mutation testing (`make mutants`)", "",
+        "Generated by tools/mutants_report.py from the last `make mutants` run(s) (mutmut 3.8.1, kernels run as "
+        "Python under NUMBA_DISABLE_JIT=1, decision D34). Detected = killed + timeout; the kill rate is over the "
+        "mutants judged, equivalent ones (tools/mutants_equivalent.toml, with reasons below) left out.", "",
+        f"- mutants: {totals['mutants']}; killed {totals['killed']}, timeout {totals['timeout']}, "
+        f"survived {totals['survived']}, no tests {totals['notests']}, equivalent {totals['equivalent']} "
+        f"(of the survivors), not judged yet {totals['unjudged']}",
+        f"- kill rate of the non-equivalent judged mutants: "
+        + (f"{rate:.1f} % ({totals['detected']}/{judged}; target {TARGET:.0f} %)" if judged else "no mutant judged"),
+        "- modules fully judged: " + (", ".join(f"`{m}`" for m, s in sorted(by_module.items())
+                                               if all(v != "not checked" for v in s.values())) or "none"),
+        "- modules with mutants not judged yet: " + (", ".join(f"`{m}`" for m, s in sorted(by_module.items())
+                                                            if any(v == "not checked" for v in s.values())) or "none"),
+        "", "## Runs (wall time)", "",
+        *([f"- `mutmut run {' '.join(w['args'])}`: {w['seconds'] / 60:.1f} min, finished {w['finished']}" for w in walls]
+          or ["- no wall time recorded"]),
+        f"- total: {sum(w['seconds'] for w in walls) / 60:.1f} min" if walls else "",
+        "", "## Per module", "",
+        "| module | mutants | killed | timeout | survived | no tests | equivalent | not judged | kill rate |",
+        "|---|---|---|---|---|---|---|---|---|", *rows, "",
+        "## Surviving mutants", "",
+        "`mutmut show NAME` prints a mutant's diff. Equivalent: no input of the function's contract can tell it "
+        "from the original (reason given).", "",
+        "| mutant | status | change (removed -> added) | equivalent because |", "|---|---|---|---|",
+        *[f"| `{name}` | {status} | `{_cell(r)}` -> `{_cell(a)}` | {reason or '**not equivalent: to kill**'} |"
+          for _, name, status, r, a, reason in survivors],
+        "",
     ]
+    stale = [e for e, u in zip(equivalents, used) if not u]
+    if stale:
+        lines += ["## Stale equivalent entries (match no surviving mutant of this run)", "",
+                  *[f"- `{e['function']}`: `{' / '.join(e['removed'])}` -> `{' / '.join(e['added'])}`" for e in stale], ""]
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text("\n".join(lines), encoding="utf-8")
-    print(f"{out}: kill rate {100 * killed / max(judged, 1):.1f} % ({killed}/{judged})")
+    print(f"{out}: kill rate {rate:.1f} % ({totals['detected']}/{judged}), {totals['equivalent']} equivalent, "
+          f"{totals['unjudged']} not judged")
     return 0
 
 

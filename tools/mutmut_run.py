@@ -16,6 +16,7 @@ import json
 import os
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import libcst as cst
@@ -45,7 +46,38 @@ def _pragma_skipped(self, node: cst.FunctionDef) -> bool:
     return False
 
 
-WALL_LOG = Path("mutants") / "wall_times.jsonl"  # one line per `run`, read by tools/mutants_report.py
+GROUPS_ROOT = Path("mutants")  # gitignored; one mutmut working directory per group: mutants/<group>/
+LINKED = ("fdd_ftc", "tests", "docs", "README.md", "benchmarks", "pyproject.toml")
+
+
+def groups(pyproject: Path = Path("pyproject.toml")) -> dict[str, dict]:
+    """The module groups of [tool.fdd_ftc.mutants] (pyproject.toml): each its modules and its test selection."""
+    table = tomllib.loads(pyproject.read_text(encoding="utf-8"))["tool"]["fdd_ftc"]["mutants"]
+    return {name: g for name, g in table.items() if isinstance(g, dict)}
+
+
+def _enter_group(name: str) -> None:
+    """chdir to mutants/<name>/ (the sources linked in) and point mutmut's config at the group's files and tests."""
+    from mutmut import configuration
+
+    table = groups()
+    if name not in table:
+        raise SystemExit(f"tools/mutmut_run.py: --group must be one of {sorted(table)}, not {name!r}")
+    root = Path.cwd()
+    work = GROUPS_ROOT / name
+    work.mkdir(parents=True, exist_ok=True)
+    for entry in LINKED:
+        link = work / entry
+        if not link.exists():
+            link.symlink_to(root / entry)
+    os.chdir(work)
+    configuration.reset_config()
+    cfg = configuration.config()
+    cfg.only_mutate = list(table[name]["modules"])
+    cfg.pytest_add_cli_args_test_selection = [*table[name]["tests"], *cfg.pytest_add_cli_args_test_selection]
+
+
+WALL_LOG = Path("mutants") / "wall_times.jsonl"  # one line per `run` of a group, read by tools/mutants_report.py
 
 
 def main(argv: list[str]) -> int:
@@ -53,6 +85,11 @@ def main(argv: list[str]) -> int:
         # compiled, a kernel's trampoline would be compiled by numba, which cannot call mutmut's Python dispatch
         print("tools/mutmut_run.py: set NUMBA_DISABLE_JIT=1 (the kernels' mutants run as Python)", file=sys.stderr)
         return 2
+    if argv[:1] != ["--group"] or len(argv) < 3:
+        print("usage: tools/mutmut_run.py --group NAME MUTMUT-ARGS...", file=sys.stderr)
+        return 2
+    group, argv = argv[1], argv[2:]
+    _enter_group(group)
     file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
     from mutmut.__main__ import cli
 
@@ -63,7 +100,7 @@ def main(argv: list[str]) -> int:
         if argv[:1] == ["run"]:
             WALL_LOG.parent.mkdir(exist_ok=True)
             with WALL_LOG.open("a", encoding="utf-8") as f:
-                f.write(json.dumps({"args": argv[1:], "seconds": round(time.monotonic() - start, 1),
+                f.write(json.dumps({"group": group, "args": argv[1:], "seconds": round(time.monotonic() - start, 1),
                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}) + "\n")
     return 0
 
