@@ -197,3 +197,59 @@ def test_a_malformed_criterion_is_an_error_naming_its_field(build, field, value)
 def test_measurements_keep_scalars_scalar_and_arrays_as_lists():
     assert Measurement(True).value == 1.0 and isinstance(Measurement(np.float32(0.5)).value, float)
     assert Measurement(np.array([[1, 2], [3, 4]])).value == [[1.0, 2.0], [3.0, 4.0]]
+
+
+# -- issue 17: tests written against the survivors of `make mutants` (group claims) ---------------------------------
+
+
+def test_deciding_shows_long_arrays_as_their_range_and_says_any_for_an_any_comparison():
+    """A measurement of more than 4 entries is shown as [min .. max] (4 or fewer: every entry); ``any`` is
+    written for an ``over="any"`` comparison of an array, never for a scalar; a number side with 4 digits."""
+    from fdd_ftc.claims import deciding
+
+    m = {"four": Measurement([1.0, 2.0, 3.0, 4.0]), "five": Measurement([5.0, 1.0, 2.0, 3.0, 4.0]),
+         "one": Measurement([0.5]), "s": Measurement(0.5)}
+    assert deciding(Compare("four", ">", 0.123456), m) == "four [1, 2, 3, 4] > 0.1235"
+    assert deciding(Compare("five", ">", 0), m) == "five [1 .. 5] > 0"
+    assert deciding(Compare("five", ">", 4.5, over="any"), m) == "any five [1 .. 5] > 4.5"
+    assert deciding(Compare("one", ">", 0, over="any"), m) == "one [0.5] > 0"  # one entry: no "any"
+    assert deciding(Compare("s", ">", "absent"), m) == "s 0.5 > absent (missing)"
+    assert deciding(Compare("s", "<", 1.5e-7), m) == "s 0.5 < 1.5e-07"
+
+
+def test_deciding_follows_the_deciding_term_down_nested_criteria():
+    """Inside a nested criterion the deciding comparison is the one that gives the inner verdict (not its first
+    term), through Not as well: the value handed down must be the inner term's own."""
+    from fdd_ftc.claims import deciding
+
+    m = {"p": Measurement(1.0), "q": Measurement(2.0), "u": Measurement(math.nan)}
+    p_true, q_false = Compare("p", "<", 5), Compare("q", ">", 5)
+    assert deciding(AnyOf((AllOf((p_true, q_false)),)), m) == "q 2 > 5"  # the false term of the false AllOf
+    assert deciding(Not(AllOf((p_true, q_false))), m) == "not q 2 > 5"
+    assert deciding(Not(AnyOf((q_false, p_true))), m) == "not p 1 < 5"  # the true term of the true AnyOf
+    assert deciding(Not(AllOf((p_true, Compare("u", ">", 0)))), m) == "not u nan > 0"  # unknown stays unknown
+    assert deciding(AllOf((AnyOf((q_false, p_true)), q_false)), m) == "q 2 > 5"
+
+
+def test_with_measurements_replaces_only_the_values_named():
+    """Everything but the named values is the original claim's: id, statement, criterion, evidence template,
+    notes, extra, the labels and units; a name the claim does not measure is an error naming it."""
+    c = Claim("X1", "x is small", {"x": Measurement(0.1, "the x", "m"), "y": Measurement(2.0, "the y", "s")},
+              Compare("x", "<", "y"), "x = {x}", notes="settings", extra={"table": 3})
+    d = c.with_measurements(x=[3.0, 4.0])
+    assert (d.id, d.statement, d.criterion, d.evidence_template, d.notes, d.extra) == (
+        "X1", "x is small", c.criterion, "x = {x}", "settings", {"table": 3})
+    assert d.measurements["x"] == Measurement([3.0, 4.0], "the x", "m") and d.measurements["y"] == c.measurements["y"]
+    assert (c.verdict, d.verdict) == (REPRODUCED, NOT_REPRODUCED)
+    with pytest.raises(ConfigError) as err:
+        c.with_measurements(z=1.0)
+    assert (err.value.field, err.value.value) == ("measurement", "z") and "not a measurement of claim X1" in err.value.rule
+
+
+def test_the_shorthands_build_the_same_criteria_and_measurements():
+    from fdd_ftc.claims import all_of, any_of, measure
+
+    a, b = Compare("x", "<", 1), Compare("x", ">", 0)
+    assert all_of(a, b) == AllOf((a, b)) and any_of(a, b) == AnyOf((a, b))
+    assert measure([1, 2], "the x", "m") == Measurement([1.0, 2.0], "the x", "m")
+    assert measure(0.5) == Measurement(0.5, "", "")
