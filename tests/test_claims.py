@@ -253,3 +253,56 @@ def test_the_shorthands_build_the_same_criteria_and_measurements():
     assert all_of(a, b) == AllOf((a, b)) and any_of(a, b) == AnyOf((a, b))
     assert measure([1, 2], "the x", "m") == Measurement([1.0, 2.0], "the x", "m")
     assert measure(0.5) == Measurement(0.5, "", "")
+
+
+def test_any_of_keeps_its_terms_as_a_tuple_and_an_empty_one_says_why():
+    a = Compare("x", "<", 1)
+    assert AnyOf([a]).terms == (a,) and isinstance(AnyOf([a]).terms, tuple) and hash(AnyOf([a])) == hash(AnyOf((a,)))
+    with pytest.raises(ConfigError) as err:
+        AnyOf(())
+    assert (err.value.field, err.value.value, err.value.rule) == ("criterion", "AnyOf()", "needs at least one term")
+
+
+def test_evidence_fields_take_their_format_spec_and_attributes():
+    """``{x:.1f}`` formats a scalar measurement with that spec; ``{x.label:>6}`` formats the attribute (a str)."""
+    m = {"x": Measurement(0.123456, "xl")}
+    assert render("{x:.1f} | {x} | {x.label:>6}", m) == "0.1 | 0.123 |     xl"
+
+
+def test_json_form_of_a_nested_claim_field_by_field_and_back():
+    """Every key of the JSON record, the compact expression of a nested criterion, and the record read back equal
+    to the claim (labels, units, notes, the ``over`` of each comparison); a record without ``over`` means all, without
+    label or unit means empty."""
+    from fdd_ftc.claims import criterion_from_json, criterion_to_json, expression
+
+    crit = AllOf((Compare("x", "<", 0.1234567, over="any"), AnyOf((Compare("x", ">", "y"), Not(Compare("y", "<", -1))))))
+    c = Claim("N1", "nested", {"x": Measurement([0.1, math.inf], "the x", "m"), "y": Measurement(-math.inf, "the y", "s")},
+              crit, "x = {x}", notes="why")
+    d = claim_to_json(c)
+    assert d["measurements"] == {"x": {"value": [0.1, "inf"], "label": "the x", "unit": "m"},
+                                 "y": {"value": "-inf", "label": "the y", "unit": "s"}}
+    assert d["criterion"] == {"all": [{"compare": ["x", "<", 0.1234567], "over": "any"},
+                                      {"any": [{"compare": ["x", ">", "y"], "over": "all"},
+                                               {"not": {"compare": ["y", "<", -1], "over": "all"}}]}]}
+    assert d["criterion_expression"] == expression(crit) == "any(x < 0.123457) and (all(x > y) or not (all(y < -1)))"
+    assert (d["criterion_text"], d["notes"], d["evidence"], d["verdict"]) == (
+        describe(crit, c.measurements), "why", c.evidence, c.verdict)
+    back = claim_from_json(json.loads(json.dumps(d)))
+    assert (back.id, back.statement, back.measurements, back.criterion, back.notes, back.evidence_template) == (
+        c.id, c.statement, c.measurements, c.criterion, c.notes, c.evidence_template)
+    assert criterion_from_json({"compare": ["x", "<", 1]}) == Compare("x", "<", 1, "all")
+    assert criterion_from_json(criterion_to_json(AnyOf((Compare("x", "<", 1),)))) == AnyOf((Compare("x", "<", 1),))
+    bare = dict(d, measurements={"x": {"value": [0.1, "inf"]}, "y": {"value": "-inf"}})
+    assert {k: (m.label, m.unit) for k, m in claim_from_json(bare).measurements.items()} == {"x": ("", ""), "y": ("", "")}
+
+
+@pytest.mark.parametrize("bad", [
+    {"compare": [1, "<", 2]}, {"compare": ["x", "<", True]}, {"compare": ["x", "<", None]}, {"every": []},
+    {"all": {"compare": ["x", "<", 1]}}, [], {"compare": ["x", "<", 1], "not": {}},
+])
+def test_a_malformed_criterion_record_is_a_value_error_saying_what(bad):
+    from fdd_ftc.claims import criterion_from_json
+
+    with pytest.raises(ValueError) as err:
+        criterion_from_json(bad)
+    assert str(err.value).startswith(("not a criterion: ", "bad comparison ["))

@@ -34,6 +34,8 @@ def test_bad_readings_name_the_field(text, field):
     with pytest.raises(ConfigError) as err:
         Reading.parse(text)
     assert err.value.field == field
+    if field == "--reading":  # a malformed text: the error shows it and the allowed form (issue 17: a survivor)
+        assert err.value.value == text and err.value.rule.startswith("must be axis=option[,axis=option...]")
 
 
 def test_overrides_only_carry_what_a_reading_changes():

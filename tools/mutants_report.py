@@ -46,6 +46,12 @@ def _cell(lines: tuple[str, ...]) -> str:
     return " / ".join(lines).replace("|", "\\|")  # a pipe would end the table cell
 
 
+def _args(args: list[str]) -> str:
+    named = [a for a in args if "__mutmut_" in a]  # a re-run of named mutants (e.g. the survivors, after new tests)
+    rest = " ".join(a for a in args if a not in named)
+    return f"{rest} <{len(named)} named mutants>" if named else rest
+
+
 def function_of(mutant: str) -> str:
     return mutant.rsplit("__mutmut_", 1)[0]
 
@@ -148,7 +154,7 @@ def main(out: str) -> int:
         "- modules with mutants not judged yet: " + (", ".join(f"`{m}`" for m, s in sorted(by_module.items())
                                                             if any(v == "not checked" for v in s.values())) or "none"),
         "", "## Runs (wall time)", "",
-        *([f"- group `{w['group']}` (`mutmut run {' '.join(w['args'])}`): {w['seconds'] / 60:.1f} min, finished {w['finished']}"
+        *([f"- group `{w['group']}` (`mutmut run {_args(w['args'])}`): {w['seconds'] / 60:.1f} min, finished {w['finished']}"
            for w in walls]
           or ["- no wall time recorded"]),
         f"- total: {sum(w['seconds'] for w in walls) / 60:.1f} min" if walls else "",
