@@ -306,3 +306,62 @@ def test_a_malformed_criterion_record_is_a_value_error_saying_what(bad):
     with pytest.raises(ValueError) as err:
         criterion_from_json(bad)
     assert str(err.value).startswith(("not a criterion: ", "bad comparison ["))
+
+
+def test_number_formatting_for_the_prose():
+    from fdd_ftc.claims import format_number
+
+    assert [format_number(v) for v in (math.inf, -math.inf, math.nan, 0.000123456, 1234567.0)] == [
+        "inf", "-inf", "nan", "0.000123", "1.23e+06"]
+    assert (format_number(0.1234, ".1%"), format_number(2.6, "d"), format_number(2.4, "int"), format_number(3.14159, ".2f")) == (
+        "12.3%", "3", "2", "3.14")
+
+
+def test_describe_words_a_criterion_with_labels_quantifiers_and_brackets():
+    m = {"x": Measurement([1.0, 2.0], "the x"), "s": Measurement(1.0), "y": Measurement(1.0, "the y")}
+    assert describe(Compare("s", "<", 0.000123456), m) == "s < 0.0001235"
+    assert describe(Compare("x", "<", "y"), m) == "every the x < the y"
+    assert describe(Compare("x", "<", 3, over="any"), m) == "some the x < 3"
+    assert describe(Compare("s", "<", "nowhere"), m) == "s < nowhere"
+    assert describe(AnyOf((Compare("s", "<", 1), Compare("s", ">", 2))), m) == "(s < 1 or s > 2)"
+    assert describe(AllOf((Compare("s", "<", 1),)), m) == "s < 1"  # one term: no brackets
+    assert describe(Not(AllOf((Compare("s", "<", 1), Compare("y", ">", 2)))), m) == "not (s < 1 and the y > 2)"
+
+
+def test_a_missing_or_diverged_operand_is_named_in_the_reasons():
+    from fdd_ftc.claims import deciding, evaluate
+
+    m = {"a": Measurement([1.0, math.nan, math.nan]), "b": Measurement(1.0)}
+    assert evaluate(Compare("a", ">", 0), m) == (None, ["a is not finite in 2 of 3 entries"])
+    assert evaluate(Compare("b", "<", "a", over="any"), m) == (None, ["a is not finite in 2 of 3 entries"])
+    assert evaluate(Compare("p", "<", "q"), m) == (None, ["p, q not measured"])
+    assert deciding(Compare("absent", ">", 0), m) == "absent (missing) > 0"
+
+
+def test_errors_of_claims_and_records_name_field_value_and_rule():
+    def error(f, *a):
+        with pytest.raises(ConfigError) as err:
+            f(*a)
+        return err.value.field, err.value.value, err.value.rule
+
+    assert error(Compare, "x", "~", 1) == ("criterion.op", "~", "must be one of ('<', '<=', '>', '>=', '==', '!=')")
+    assert error(Compare, "x", "<", 1, "most") == ("criterion.over", "most", "must be one of ('all', 'any')")
+    assert error(Claim, "C7", "s", {"x": 1.0}, Compare("z", "<", 1)) == ("claim C7.criterion", "z", "names no measurement of this claim")
+    assert error(render, "{q}", {}) == ("evidence", "q", "names no measurement of this claim")
+    good = claim_to_json(Claim("C8", "s", {"x": 1.0}, Compare("x", "<", 2)))
+    field, value, rule = error(claim_from_json, {k: v for k, v in good.items() if k != "statement"})
+    assert (field, value) == ("claim", "no 'statement'") and rule.endswith("remove the file or choose another --out")
+    field, value, rule = error(claim_from_json, dict(good, measurements={"x": {"value": "one"}}))
+    assert (field, value) == ("claim", "ValueError") and rule == "is not a valid claim record ('one' is not a number)"
+    assert error(claim_from_json, dict(good, verdict=NOT_REPRODUCED), "f.json")[:2] == ("f.json", NOT_REPRODUCED)
+    assert error(claim_from_json, dict(good, measurements={"x": {"value": True}}))[2] == "is not a valid claim record (True is not a number)"
+    back = claim_from_json({k: v for k, v in good.items() if k not in ("evidence_template", "notes")})
+    assert (back.evidence_template, back.notes) == ("", "")
+
+
+def test_a_measurement_holds_floats_and_a_claim_wraps_plain_numbers():
+    assert Measurement(True).value == 1.0 and isinstance(Measurement(True).value, float)
+    assert Measurement([1, 2]).value == [1.0, 2.0] and all(isinstance(v, float) for v in Measurement([1, 2]).value)
+    assert Measurement([3.0]).value == [3.0]  # a one-entry array stays a list
+    c = Claim("C9", "s", {"x": 1, "y": Measurement(2.0, "the y")}, Compare("x", "<", "y"))
+    assert c.measurements == {"x": Measurement(1.0), "y": Measurement(2.0, "the y")}

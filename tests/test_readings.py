@@ -165,3 +165,17 @@ def test_study_cells_in_worker_processes_equal_cells_in_process(tmp_path):
             assert a.verdict == b.verdict
             for k in a.measurements:
                 np.testing.assert_array_equal(a.measurements[k].array, b.measurements[k].array, err_msg=f"{a.id}.{k}")
+
+
+def test_reading_errors_name_the_value_and_what_is_allowed():
+    """Issue 17 (survivors of `make mutants`): each error carries the bad value and the allowed names."""
+    def error(text):
+        with pytest.raises(ConfigError) as err:
+            Reading.parse(text)
+        return err.value.field, err.value.value, err.value.rule
+
+    assert error("gaurd=printed") == ("reading", "gaurd", f"unknown axis; allowed: {', '.join(a.name for a in AXES)}")
+    guard = AXIS_BY_NAME["guard"]
+    assert error("guard=nope") == ("reading guard", "nope", f"unknown option; allowed: {', '.join(o.name for o in guard.options)}")
+    first, second = guard.options[0].name, guard.options[1].name
+    assert error(f"guard={first},guard={second}") == ("reading guard", second, "names the axis twice")
