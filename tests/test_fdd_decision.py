@@ -99,3 +99,62 @@ def test_a_fault_free_run_raises_no_flag_after_startup_with_calibrated_threshold
     rho_hat = run_filter("aekf", u2, y2, Te=base.Te).rho_hat
     flags = threshold_flags(rho_hat, cal.thresholds)
     assert not flags[:, t2 >= cal.startup].any(), (np.abs(rho_hat[:, t2 >= 2.0]).max(axis=1), cal.thresholds)
+
+
+# -- issue 17: tests written against the survivors of `make mutants` (group decision) ------------------------------
+
+
+def test_threshold_errors_name_the_field_the_value_and_the_count():
+    from fdd_ftc.estimation.decision import validate_thresholds
+
+    for bad, n, count in (((0.1,), 2, "two"), ("ab", 2, "two"), ((0.1, 0.2), 3, "3"), ((0.1, -1.0, 0.2), 3, "3")):
+        with pytest.raises(ConfigError) as err:
+            validate_thresholds(bad, n=n)
+        assert (err.value.field, err.value.value, err.value.rule) == (
+            "decision.thresholds", bad, f"must be {count} finite numbers > 0, one per actuator")
+    assert validate_thresholds([1, 2]) == (1.0, 2.0)  # n defaults to the paper's two actuators
+
+
+def test_residual_is_the_float_difference_from_the_nominal():
+    from fdd_ftc.estimation.decision import residual
+
+    r = residual([1, 2], 0)
+    assert r.dtype == float and r.tolist() == [1.0, 2.0]
+    assert residual([0.3, 0.5], 0.1) == pytest.approx([0.2, 0.4])
+
+
+def test_flags_of_a_scalar_and_of_three_actuators():
+    from fdd_ftc.estimation.decision import ThresholdDecision, threshold_flags
+
+    assert threshold_flags(0.055, (0.05, 0.06)).tolist() == [True, False]  # a scalar residual against both thresholds
+    assert threshold_flags([[0.2, 0.0, 0.4]], (0.1, 0.1, 0.3)).tolist() == [[True, False, True]]
+    d = ThresholdDecision([0.1, 0.2, 0.3], n_actuators=3)
+    assert d.thresholds == (0.1, 0.2, 0.3) and isinstance(d.thresholds, tuple)
+    assert d(np.array([[0.15, 0.15, 0.35]])).tolist() == [[True, False, True]]
+
+
+def test_fdd_metrics_by_hand_on_ten_samples():
+    """One run, 1 s samples, ρ1 = 0.5 on [5, 8); flags given as 0/1 integers. By hand: actuator 1 is flagged at 3 s
+    (a false alarm before the onset), at 6 and 7 s (detected at 6 s: delay 1 s); actuator 2 (healthy) at 6 s (so
+    the detection is not isolated) and at the last sample, 9 s (its interval counts a full second)."""
+    from fdd_ftc.estimation.fdd_metrics import FaultEvent, event_metrics, false_alarm_time, rho_rmse_steady
+
+    t = np.arange(10.0)
+    rho_true = np.zeros((10, 2))
+    rho_true[5:8, 0] = 0.5
+    flags = np.zeros((1, 10, 2), dtype=int)
+    flags[0, [3, 6, 7], 0] = 1
+    flags[0, [6, 9], 1] = 1
+    rho_hat = rho_true[None].copy()
+    rho_hat[0, 6, 0], rho_hat[0, 7, 0] = 0.4, 0.7  # errors -0.1, +0.2 on the steady window [6, 8)
+    rho_hat[0, 9, 1] = 0.1
+    rho_hat[0, 0, 1] = 5.0  # before start-up: never counted
+    out = event_metrics(t, flags, rho_hat, rho_true, [FaultEvent(1, 5.0, 8.0, 0.5)], startup=2.0, settle=1.0)
+    assert out["detected"].dtype == bool and out["isolated"].dtype == bool
+    assert (out["detected"].tolist(), out["isolated"].tolist()) == ([[True]], [[False]])
+    assert (out["delay"][0, 0], out["false_alarm_before"][0, 0]) == (1.0, 1.0)
+    assert out["size_error"][0, 0] == pytest.approx(0.05)
+    # healthy and steady: actuator 1 on t = 2, 3, 4, 9 (5 and 8 are within 1 s of a change); actuator 2 on 2..9
+    assert false_alarm_time(t, flags, rho_true, startup=2.0, settle=1.0).tolist() == [[1.0, 2.0]]
+    rmse = rho_rmse_steady(t, rho_hat, rho_true, startup=2.0, settle=1.0)
+    assert rmse[0] == pytest.approx([np.sqrt(0.05 / 6), np.sqrt(0.01 / 8)])
