@@ -135,7 +135,7 @@ def test_flags_of_a_scalar_and_of_three_actuators():
 
 def test_fdd_metrics_by_hand_on_ten_samples():
     """One run, 1 s samples, ρ1 = 0.5 on [5, 8); flags given as 0/1 integers. By hand: actuator 1 is flagged at 3 s
-    (a false alarm before the onset), at 6 and 7 s (detected at 6 s: delay 1 s); actuator 2 (healthy) at 6 s (so
+    (a false alarm before the onset), at 6 and 7 s (detected at 6 s: delay 1 s) and at 9 s; actuator 2 (healthy) at 6 s (so
     the detection is not isolated) and at the last sample, 9 s (its interval counts a full second)."""
     from fdd_ftc.estimation.fdd_metrics import FaultEvent, event_metrics, false_alarm_time, rho_rmse_steady
 
@@ -145,6 +145,7 @@ def test_fdd_metrics_by_hand_on_ten_samples():
     flags = np.zeros((1, 10, 2), dtype=int)
     flags[0, [3, 6, 7], 0] = 1
     flags[0, [6, 9], 1] = 1
+    flags[0, 9, 0] = 1  # healthy again since 8 s: a false alarm unless the settle window covers it
     rho_hat = rho_true[None].copy()
     rho_hat[0, 6, 0], rho_hat[0, 7, 0] = 0.4, 0.7  # errors -0.1, +0.2 on the steady window [6, 8)
     rho_hat[0, 9, 1] = 0.1
@@ -155,6 +156,10 @@ def test_fdd_metrics_by_hand_on_ten_samples():
     assert (out["delay"][0, 0], out["false_alarm_before"][0, 0]) == (1.0, 1.0)
     assert out["size_error"][0, 0] == pytest.approx(0.05)
     # healthy and steady: actuator 1 on t = 2, 3, 4, 9 (5 and 8 are within 1 s of a change); actuator 2 on 2..9
-    assert false_alarm_time(t, flags, rho_true, startup=2.0, settle=1.0).tolist() == [[1.0, 2.0]]
+    assert false_alarm_time(t, flags, rho_true, startup=2.0, settle=1.0).tolist() == [[2.0, 2.0]]
+    assert false_alarm_time(t, flags, rho_true, startup=4.0, settle=1.0).tolist() == [[1.0, 2.0]]  # 3 s is start-up
+    assert false_alarm_time(t, flags, rho_true, startup=2.0, settle=2.0).tolist() == [[1.0, 2.0]]  # 9 s is settling
     rmse = rho_rmse_steady(t, rho_hat, rho_true, startup=2.0, settle=1.0)
     assert rmse[0] == pytest.approx([np.sqrt(0.05 / 6), np.sqrt(0.01 / 8)])
+    assert rho_rmse_steady(t, rho_hat, rho_true, startup=4.0, settle=1.0)[0] == pytest.approx([np.sqrt(0.05 / 4), np.sqrt(0.01 / 6)])
+    assert rho_rmse_steady(t, rho_hat, rho_true, startup=2.0, settle=2.0)[0] == pytest.approx([np.sqrt(0.04 / 4), np.sqrt(0.01 / 8)])
