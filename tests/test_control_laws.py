@@ -178,3 +178,26 @@ def test_compiled_law_matches_the_numpy_reference(name):
     np.testing.assert_allclose(fast.u, ref_out.u, rtol=1e-12, atol=1e-9)
     for k in ref_out.extras:
         np.testing.assert_allclose(fast.extras[k], ref_out.extras[k], rtol=1e-12, atol=1e-15)
+
+
+def test_computed_torque_is_the_inverse_dynamics_of_the_pd_acceleration_and_checks_its_gains():
+    """Issue 17 (survivors of `make mutants`): u = D(θ)(θ̈d − Kp e − Kd ė) + C θ̇ + g with e = θ − θd (D23), the
+    acceleration computed here by hand; e is returned; a gain <= 0 or a foreign arm is an error naming the field."""
+    from fdd_ftc.control.computed_torque import ComputedTorque
+    from fdd_ftc.control.ntsc import torque_for_acceleration
+    from fdd_ftc.errors import ConfigError
+    from fdd_ftc.params import ArmParams
+
+    x = np.array([[0.3, -0.2, 0.5, 0.1], [1.0, 0.4, -0.3, 0.2]])
+    thd, dthd, ddthd = np.array([0.1, 0.2]), np.array([0.0, 0.3]), np.array([0.5, -0.4])
+    law = ComputedTorque(kp=7.0, kd=3.0)
+    out = law(0.0, x, (thd, dthd, ddthd))
+    e, de = x[:, :2] - thd, x[:, 2:] - dthd
+    np.testing.assert_array_equal(out.extras["e"], e)
+    np.testing.assert_allclose(out.u, torque_for_acceleration(x, ddthd - 7.0 * e - 3.0 * de, ArmParams()), rtol=1e-12)
+    assert not np.allclose(out.u, ComputedTorque()(0.0, x, (thd, dthd, ddthd)).u)  # the gains matter
+    for kwargs, field in (({"kp": 0.0}, "computed_torque.kp"), ({"kd": -1.0}, "computed_torque.kd"),
+                          ({"arm": "ur5"}, "computed_torque.arm")):
+        with pytest.raises(ConfigError) as err:
+            ComputedTorque(**kwargs)
+        assert err.value.field == field
