@@ -3,11 +3,11 @@
 
 Per sample k (t_k = k Te), the order of `fdd_ftc.loop` (its module docstring states the decisions)::
 
-    1. y_k = θ_k + v_k,  v_k = L_R(t_k) z_k, then the sensor's events, spikes, dropouts  (D4, D38)
+    1. y_k = θ_k + v_k,  v_k = L_R(t_k) z_k, then the sensor's events, spikes, dropouts  (D4, D35)
     2. estimator (optional): predict with sat(u_{k−1}), update with y_k -> x̂_k, ρ̂_k
     3. decision (optional): flags = |ρ̂_k| > Th                               (Eq. 20)
     4. controller: u_k from x_k or x̂_k (``feedback``), θd(t_k), ρ̂_k, flags
-    5. plant: RK4 with sat(u_k), ρ(t_k) held and d(t) (D3, D5, D38), then w_k = L_Q(t_k) z_k on the velocities (D4)
+    5. plant: RK4 with sat(u_k), ρ(t_k) held and d(t) (D3, D5, D35), then w_k = L_Q(t_k) z_k on the velocities (D4)
 
 The sensor and the process noise are the 2-DoF loop's blocks on n joints (`fdd_ftc.sensor.EncoderSensor`,
 `fdd_ftc.noise.ProcessNoise`) with the scenario's factors (`ArmScenario.noise_factors`). Random numbers: one
@@ -100,7 +100,7 @@ def simulate_arm(scenario: ArmScenario, controller, *, estimator=None, decision=
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         for k in range(N + 1):
             x[:, k] = xk
-            yk = sensor(t[k], xk).y  # 1. encoders (D4, D38)
+            yk = sensor(t[k], xk).y  # 1. encoders (D4, D35)
             y[:, k] = yk
             rho_k, flags_k, fb = zero_rho, no_flags, xk
             if estimator is not None:  # 2. estimator

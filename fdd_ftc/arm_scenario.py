@@ -14,7 +14,7 @@ generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.sim
     u_max = "urdf"          # the URDF's effort limits per joint (default), a number for every joint, or false
     Q = 1e-7                # variance of the process noise on each joint velocity (D4), scalar or n numbers
     R = 1e-3                # variance of each encoder's noise (D4), scalar or n numbers
-    disturbance = 0.0       # dm of D38 (D6 on n joints)
+    disturbance = 0.0       # dm of D35 (D6 on n joints)
     [[noise]]               # instead of Q, R: piecewise-constant noise as in Scenario (D4), n x n matrices
     start = 0.0             # Q, R: a scalar (times I), n numbers (diagonal) or an n x n matrix
     Q = 1e-7
@@ -39,11 +39,11 @@ generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.sim
     magnitude = 0.7
     start = 2.0
 
-Decisions (D30, D38; SPEC is silent beyond 2 joints): the noise is per-joint constant variances ``Q``, ``R``
+Decisions (D30, D35; SPEC is silent beyond 2 joints): the noise is per-joint constant variances ``Q``, ``R``
 (factor diag(√q), D30) or a piecewise-constant schedule of n x n covariances (``noise``; eigen-factors as the
 2-DoF scenario, D4); the sensor's dropouts, spikes and events are the 2-DoF sensor's on n encoders; the
 disturbance is D6 generalised, ``d_j(t) = dm s_n sin(2t + (j − 1)π/n)`` with ``s_n = √(2/n)`` (n >= 2, so
-``‖d(t)‖ = dm`` at every instant; at n = 2 it is D6's ``dm [sin 2t, cos 2t]``; ``s_1 = 1``) (D38); the torque
+``‖d(t)‖ = dm`` at every instant; at n = 2 it is D6's ``dm [sin 2t, cos 2t]``; ``s_1 = 1``) (D35); the torque
 limits are the URDF's effort limits (D5 generalised: ``|u_i| <= tau_max_i``).
 """
 
@@ -105,9 +105,9 @@ class ArmScenario:
     u_max: object = "urdf"  # "urdf", a number, or None (no saturation)
     seeds: tuple[int, ...] = (0,)
     arm_model: ArmModel | None = field(default=None, compare=False, repr=False)  # an ArmModel given directly
-    noise: NoiseSchedule | None = None  # n x n segments instead of Q, R (D38)
+    noise: NoiseSchedule | None = None  # n x n segments instead of Q, R (D35)
     sensor: SensorConfig | None = None  # default: the plain D4 sensor of n encoders
-    disturbance: float = 0.0  # dm of D38
+    disturbance: float = 0.0  # dm of D35
 
     def __post_init__(self) -> None:
         put = lambda k, v: object.__setattr__(self, k, v)
@@ -203,7 +203,7 @@ class ArmScenario:
     def noise_factors(self, cov: str) -> ScheduledFactors:
         """The factors ``L(t_k)`` of ``cov`` ("Q" or "R"): per-joint variances keep diag(√q) (D30: the numbers
         of the constant noise do not depend on the ordering of its eigenvalues); a ``noise`` schedule takes the
-        2-DoF scenario's eigen-factors (D38)."""
+        2-DoF scenario's eigen-factors (D35)."""
         schedule = self.noise_schedule()
         if self.noise is not None:
             return ScheduledFactors(schedule, cov, self.Te)
@@ -295,7 +295,7 @@ def _fault(data, i: int, n: int) -> Fault:
 class ArmPlant:
     """The true plant block of an n-joint arm: ``sat(u)`` per joint (D5 generalised), RK4 over one sample
     with ``u`` and the true ``ρ`` held (D3) through the arm's forward dynamics (Eq. 16 / Eq. 38), the
-    disturbance ``d(t)`` (D38) added to the joint accelerations."""
+    disturbance ``d(t)`` (D35) added to the joint accelerations."""
 
     arm: ArmModel
     tau_max: np.ndarray
@@ -305,7 +305,7 @@ class ArmPlant:
         return np.clip(u, -self.tau_max, self.tau_max)
 
     def disturbance(self, t) -> np.ndarray:
-        """``d_j(t) = dm s_n sin(2t + (j − 1)π/n)``, s_n = √(2/n) for n >= 2, 1 for n = 1 (D38; D6 on n
+        """``d_j(t) = dm s_n sin(2t + (j − 1)π/n)``, s_n = √(2/n) for n >= 2, 1 for n = 1 (D35; D6 on n
         joints: ‖d‖ = dm at every t for n >= 2, since n equally spaced phases of sin² sum to n/2); scalar
         or array ``t`` -> (..., n)."""
         n = self.arm.n

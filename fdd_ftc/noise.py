@@ -2,7 +2,7 @@
 
 :class:`WhiteNoise` is the loop's source of standard normals: one ``numpy`` Generator per seed
 (``default_rng(seed)``), 4 columns per sample — columns 0-1 drive the process noise, 2-3 the encoder
-noise; 2n on an n-joint arm, columns 0..n−1 and n..2n−1 (D38) — drawn in chunks of :data:`CHUNK` samples. Chunked draws consume each generator in sequence, so
+noise; 2n on an n-joint arm, columns 0..n−1 and n..2n−1 (D35) — drawn in chunks of :data:`CHUNK` samples. Chunked draws consume each generator in sequence, so
 the values depend neither on the chunk size nor on which other seeds share the batch.
 
 :class:`ProcessNoise` is the process-noise block (``fdd_ftc.blocks.ProcessNoiseSource``)::
@@ -25,12 +25,12 @@ CHUNK = 256  # samples drawn per generator at a time (any size gives the same nu
 
 
 def process_columns(n: int = 2) -> slice:
-    """The white-noise columns of the process noise of n joints (D4; 2n columns for n joints, D38)."""
+    """The white-noise columns of the process noise of n joints (D4; 2n columns for n joints, D35)."""
     return slice(0, n)
 
 
 def sensor_columns(n: int = 2) -> slice:
-    """The white-noise columns of the encoder noise of n joints (D4; D38)."""
+    """The white-noise columns of the encoder noise of n joints (D4; D35)."""
     return slice(n, 2 * n)
 
 
@@ -89,7 +89,7 @@ class ScheduledFactors:
     ``cov`` is ``"Q"`` or ``"R"`` of a :class:`fdd_ftc.scenario.NoiseSchedule`; ``rows(k0, k1)`` gives the
     (k1 − k0, k, k) factors of samples k0..k1−1 (segment lookup as ``NoiseSchedule.segment_index``).
     ``factors`` (one (k, k) per segment) replaces the eigen-factors (an n-joint scenario's per-joint
-    variances keep the factor diag(√q), D38).
+    variances keep the factor diag(√q), D35).
     """
 
     def __init__(self, schedule, cov: str, Te: float, factors=None):

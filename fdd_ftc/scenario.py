@@ -189,7 +189,7 @@ def check_compound_fault(faults, n: int) -> None:
 @dataclass(frozen=True)
 class NoiseSegment:
     """Noise covariances in force from ``start`` on (D4): Q on the velocity states, R on the encoders;
-    ``n_joints`` x ``n_joints`` each (2 on the paper's arm; an n-joint `fdd_ftc.arm_scenario.ArmScenario`, D38)."""
+    ``n_joints`` x ``n_joints`` each (2 on the paper's arm; an n-joint `fdd_ftc.arm_scenario.ArmScenario`, D35)."""
 
     start: float
     Q: object = 0.0

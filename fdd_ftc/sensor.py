@@ -5,7 +5,7 @@ The block (:class:`EncoderSensor`, protocol ``fdd_ftc.blocks.Sensor``) measures,
     y_k = [θ1, θ2]_k + v_k,   v_k = L_R(t_k) z_k,   L_R L_Rᵀ = R(t_k),   z_k ~ N(0, I2)        (D4)
 
 (``z_k``: columns 2-3 of the loop's :class:`fdd_ftc.noise.WhiteNoise`; on an n-joint arm ``y_k = θ_k + v_k``
-with n encoders and columns n..2n−1, D38), then per encoder, in this order:
+with n encoders and columns n..2n−1, D35), then per encoder, in this order:
 
 1. events (``[[sensor.events]]``) on ``[start, end)``: ``"bias"`` adds ``value``; ``"stuck"`` repeats the
    encoder's last output before the event (after noise and bias; the first sample's own value when the event
@@ -168,7 +168,7 @@ class EncoderSensor:
     Noise, events and random draws are prepared :data:`fdd_ftc.noise.CHUNK` samples at a time. Without
     ``white`` the block draws its own :class:`~fdd_ftc.noise.WhiteNoise` (columns 2-3): the same numbers as
     when the loop shares one source between this block and the process noise. ``factors``: the scenario's
-    noise factors (an n-joint arm, D38; default the eigen-factors of the schedule's R).
+    noise factors (an n-joint arm, D35; default the eigen-factors of the schedule's R).
     """
 
     def __init__(self, schedule, Te: float, config: SensorConfig = SensorConfig(), white: WhiteNoise | None = None,

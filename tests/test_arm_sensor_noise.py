@@ -1,4 +1,4 @@
-"""n-joint sensor events, time-varying noise and disturbance in `simulate_arm` (issue 13, D38).
+"""n-joint sensor events, time-varying noise and disturbance in `simulate_arm` (issue 13, D35).
 
 - n = 2 (the analytic arm as an `ArmScenario`) gives the 2-DoF loop's numbers for a noise schedule with a
   full covariance, bias/stuck/dropout events, random dropouts and spikes, and the D6 disturbance.
@@ -112,7 +112,7 @@ def test_ur5_batch_equals_each_seed_alone_with_events_schedule_and_disturbance()
 
 
 def test_constant_noise_keeps_the_per_joint_numbers():
-    """Per-joint Q, R (no schedule): v_k = √r_i z_i exactly as before D38, whatever the ordering of r."""
+    """Per-joint Q, R (no schedule): v_k = √r_i z_i exactly as before D35, whatever the ordering of r."""
     R = (1e-3, 1e-5, 1e-4, 1e-2, 1e-6, 1e-3)
     sc = _ur5_scenario(R=R, seeds=(4,))
     res = simulate_arm(sc, NTSC(arm=sc.arm))

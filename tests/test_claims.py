@@ -197,3 +197,171 @@ def test_a_malformed_criterion_is_an_error_naming_its_field(build, field, value)
 def test_measurements_keep_scalars_scalar_and_arrays_as_lists():
     assert Measurement(True).value == 1.0 and isinstance(Measurement(np.float32(0.5)).value, float)
     assert Measurement(np.array([[1, 2], [3, 4]])).value == [[1.0, 2.0], [3.0, 4.0]]
+
+
+# -- issue 17: tests written against the survivors of `make mutants` (group claims) ---------------------------------
+
+
+def test_deciding_shows_long_arrays_as_their_range_and_says_any_for_an_any_comparison():
+    """A measurement of more than 4 entries is shown as [min .. max] (4 or fewer: every entry); ``any`` is
+    written for an ``over="any"`` comparison of an array, never for a scalar; a number side with 4 digits."""
+    from fdd_ftc.claims import deciding
+
+    m = {"four": Measurement([1.0, 2.0, 3.0, 4.0]), "five": Measurement([5.0, 1.0, 2.0, 3.0, 4.0]),
+         "one": Measurement([0.5]), "s": Measurement(0.5)}
+    assert deciding(Compare("four", ">", 0.123456), m) == "four [1, 2, 3, 4] > 0.1235"
+    assert deciding(Compare("five", ">", 0), m) == "five [1 .. 5] > 0"
+    assert deciding(Compare("five", ">", 4.5, over="any"), m) == "any five [1 .. 5] > 4.5"
+    assert deciding(Compare("one", ">", 0, over="any"), m) == "one [0.5] > 0"  # one entry: no "any"
+    assert deciding(Compare("s", ">", "absent"), m) == "s 0.5 > absent (missing)"
+    assert deciding(Compare("s", "<", 1.5e-7), m) == "s 0.5 < 1.5e-07"
+
+
+def test_deciding_follows_the_deciding_term_down_nested_criteria():
+    """Inside a nested criterion the deciding comparison is the one that gives the inner verdict (not its first
+    term), through Not as well: the value handed down must be the inner term's own."""
+    from fdd_ftc.claims import deciding
+
+    m = {"p": Measurement(1.0), "q": Measurement(2.0), "u": Measurement(math.nan)}
+    p_true, q_false = Compare("p", "<", 5), Compare("q", ">", 5)
+    assert deciding(AnyOf((AllOf((p_true, q_false)),)), m) == "q 2 > 5"  # the false term of the false AllOf
+    assert deciding(Not(AllOf((p_true, q_false))), m) == "not q 2 > 5"
+    assert deciding(Not(AnyOf((q_false, p_true))), m) == "not p 1 < 5"  # the true term of the true AnyOf
+    assert deciding(Not(AllOf((p_true, Compare("u", ">", 0)))), m) == "not u nan > 0"  # unknown stays unknown
+    assert deciding(AllOf((AnyOf((q_false, p_true)), q_false)), m) == "q 2 > 5"
+
+
+def test_with_measurements_replaces_only_the_values_named():
+    """Everything but the named values is the original claim's: id, statement, criterion, evidence template,
+    notes, extra, the labels and units; a name the claim does not measure is an error naming it."""
+    c = Claim("X1", "x is small", {"x": Measurement(0.1, "the x", "m"), "y": Measurement(2.0, "the y", "s")},
+              Compare("x", "<", "y"), "x = {x}", notes="settings", extra={"table": 3})
+    d = c.with_measurements(x=[3.0, 4.0])
+    assert (d.id, d.statement, d.criterion, d.evidence_template, d.notes, d.extra) == (
+        "X1", "x is small", c.criterion, "x = {x}", "settings", {"table": 3})
+    assert d.measurements["x"] == Measurement([3.0, 4.0], "the x", "m") and d.measurements["y"] == c.measurements["y"]
+    assert (c.verdict, d.verdict) == (REPRODUCED, NOT_REPRODUCED)
+    with pytest.raises(ConfigError) as err:
+        c.with_measurements(z=1.0)
+    assert (err.value.field, err.value.value) == ("measurement", "z") and "not a measurement of claim X1" in err.value.rule
+
+
+def test_the_shorthands_build_the_same_criteria_and_measurements():
+    from fdd_ftc.claims import all_of, any_of, measure
+
+    a, b = Compare("x", "<", 1), Compare("x", ">", 0)
+    assert all_of(a, b) == AllOf((a, b)) and any_of(a, b) == AnyOf((a, b))
+    assert measure([1, 2], "the x", "m") == Measurement([1.0, 2.0], "the x", "m")
+    assert measure(0.5) == Measurement(0.5, "", "")
+
+
+def test_any_of_keeps_its_terms_as_a_tuple_and_an_empty_one_says_why():
+    a = Compare("x", "<", 1)
+    assert AnyOf([a]).terms == (a,) and isinstance(AnyOf([a]).terms, tuple) and hash(AnyOf([a])) == hash(AnyOf((a,)))
+    with pytest.raises(ConfigError) as err:
+        AnyOf(())
+    assert (err.value.field, err.value.value, err.value.rule) == ("criterion", "AnyOf()", "needs at least one term")
+
+
+def test_evidence_fields_take_their_format_spec_and_attributes():
+    """``{x:.1f}`` formats a scalar measurement with that spec; ``{x.label:>6}`` formats the attribute (a str)."""
+    m = {"x": Measurement(0.123456, "xl")}
+    assert render("{x:.1f} | {x} | {x.label:>6}", m) == "0.1 | 0.123 |     xl"
+
+
+def test_json_form_of_a_nested_claim_field_by_field_and_back():
+    """Every key of the JSON record, the compact expression of a nested criterion, and the record read back equal
+    to the claim (labels, units, notes, the ``over`` of each comparison); a record without ``over`` means all, without
+    label or unit means empty."""
+    from fdd_ftc.claims import criterion_from_json, criterion_to_json, expression
+
+    crit = AllOf((Compare("x", "<", 0.1234567, over="any"), AnyOf((Compare("x", ">", "y"), Not(Compare("y", "<", -1))))))
+    c = Claim("N1", "nested", {"x": Measurement([0.1, math.inf], "the x", "m"), "y": Measurement(-math.inf, "the y", "s")},
+              crit, "x = {x}", notes="why")
+    d = claim_to_json(c)
+    assert d["measurements"] == {"x": {"value": [0.1, "inf"], "label": "the x", "unit": "m"},
+                                 "y": {"value": "-inf", "label": "the y", "unit": "s"}}
+    assert d["criterion"] == {"all": [{"compare": ["x", "<", 0.1234567], "over": "any"},
+                                      {"any": [{"compare": ["x", ">", "y"], "over": "all"},
+                                               {"not": {"compare": ["y", "<", -1], "over": "all"}}]}]}
+    assert d["criterion_expression"] == expression(crit) == "any(x < 0.123457) and (all(x > y) or not (all(y < -1)))"
+    assert (d["criterion_text"], d["notes"], d["evidence"], d["verdict"]) == (
+        describe(crit, c.measurements), "why", c.evidence, c.verdict)
+    back = claim_from_json(json.loads(json.dumps(d)))
+    assert (back.id, back.statement, back.measurements, back.criterion, back.notes, back.evidence_template) == (
+        c.id, c.statement, c.measurements, c.criterion, c.notes, c.evidence_template)
+    assert criterion_from_json({"compare": ["x", "<", 1]}) == Compare("x", "<", 1, "all")
+    assert criterion_from_json(criterion_to_json(AnyOf((Compare("x", "<", 1),)))) == AnyOf((Compare("x", "<", 1),))
+    bare = dict(d, measurements={"x": {"value": [0.1, "inf"]}, "y": {"value": "-inf"}})
+    assert {k: (m.label, m.unit) for k, m in claim_from_json(bare).measurements.items()} == {"x": ("", ""), "y": ("", "")}
+
+
+@pytest.mark.parametrize("bad", [
+    {"compare": [1, "<", 2]}, {"compare": ["x", "<", True]}, {"compare": ["x", "<", None]}, {"every": []},
+    {"all": {"compare": ["x", "<", 1]}}, [], {"compare": ["x", "<", 1], "not": {}},
+])
+def test_a_malformed_criterion_record_is_a_value_error_saying_what(bad):
+    from fdd_ftc.claims import criterion_from_json
+
+    with pytest.raises(ValueError) as err:
+        criterion_from_json(bad)
+    assert str(err.value).startswith(("not a criterion: ", "bad comparison ["))
+
+
+def test_number_formatting_for_the_prose():
+    from fdd_ftc.claims import format_number
+
+    assert [format_number(v) for v in (math.inf, -math.inf, math.nan, 0.000123456, 1234567.0)] == [
+        "inf", "-inf", "nan", "0.000123", "1.23e+06"]
+    assert (format_number(0.1234, ".1%"), format_number(2.6, "d"), format_number(2.4, "int"), format_number(3.14159, ".2f")) == (
+        "12.3%", "3", "2", "3.14")
+
+
+def test_describe_words_a_criterion_with_labels_quantifiers_and_brackets():
+    m = {"x": Measurement([1.0, 2.0], "the x"), "s": Measurement(1.0), "y": Measurement(1.0, "the y")}
+    assert describe(Compare("s", "<", 0.000123456), m) == "s < 0.0001235"
+    assert describe(Compare("x", "<", "y"), m) == "every the x < the y"
+    assert describe(Compare("x", "<", 3, over="any"), m) == "some the x < 3"
+    assert describe(Compare("s", "<", "nowhere"), m) == "s < nowhere"
+    assert describe(AnyOf((Compare("s", "<", 1), Compare("s", ">", 2))), m) == "(s < 1 or s > 2)"
+    assert describe(AllOf((Compare("s", "<", 1),)), m) == "s < 1"  # one term: no brackets
+    assert describe(Not(AllOf((Compare("s", "<", 1), Compare("y", ">", 2)))), m) == "not (s < 1 and the y > 2)"
+
+
+def test_a_missing_or_diverged_operand_is_named_in_the_reasons():
+    from fdd_ftc.claims import deciding, evaluate
+
+    m = {"a": Measurement([1.0, math.nan, math.nan]), "b": Measurement(1.0)}
+    assert evaluate(Compare("a", ">", 0), m) == (None, ["a is not finite in 2 of 3 entries"])
+    assert evaluate(Compare("b", "<", "a", over="any"), m) == (None, ["a is not finite in 2 of 3 entries"])
+    assert evaluate(Compare("p", "<", "q"), m) == (None, ["p, q not measured"])
+    assert deciding(Compare("absent", ">", 0), m) == "absent (missing) > 0"
+
+
+def test_errors_of_claims_and_records_name_field_value_and_rule():
+    def error(f, *a):
+        with pytest.raises(ConfigError) as err:
+            f(*a)
+        return err.value.field, err.value.value, err.value.rule
+
+    assert error(Compare, "x", "~", 1) == ("criterion.op", "~", "must be one of ('<', '<=', '>', '>=', '==', '!=')")
+    assert error(Compare, "x", "<", 1, "most") == ("criterion.over", "most", "must be one of ('all', 'any')")
+    assert error(Claim, "C7", "s", {"x": 1.0}, Compare("z", "<", 1)) == ("claim C7.criterion", "z", "names no measurement of this claim")
+    assert error(render, "{q}", {}) == ("evidence", "q", "names no measurement of this claim")
+    good = claim_to_json(Claim("C8", "s", {"x": 1.0}, Compare("x", "<", 2)))
+    field, value, rule = error(claim_from_json, {k: v for k, v in good.items() if k != "statement"})
+    assert (field, value) == ("claim", "no 'statement'") and rule.endswith("remove the file or choose another --out")
+    field, value, rule = error(claim_from_json, dict(good, measurements={"x": {"value": "one"}}))
+    assert (field, value) == ("claim", "ValueError") and rule == "is not a valid claim record ('one' is not a number)"
+    assert error(claim_from_json, dict(good, verdict=NOT_REPRODUCED), "f.json")[:2] == ("f.json", NOT_REPRODUCED)
+    assert error(claim_from_json, dict(good, measurements={"x": {"value": True}}))[2] == "is not a valid claim record (True is not a number)"
+    back = claim_from_json({k: v for k, v in good.items() if k not in ("evidence_template", "notes")})
+    assert (back.evidence_template, back.notes) == ("", "")
+
+
+def test_a_measurement_holds_floats_and_a_claim_wraps_plain_numbers():
+    assert Measurement(True).value == 1.0 and isinstance(Measurement(True).value, float)
+    assert Measurement([1, 2]).value == [1.0, 2.0] and all(isinstance(v, float) for v in Measurement([1, 2]).value)
+    assert Measurement([3.0]).value == [3.0]  # a one-entry array stays a list
+    c = Claim("C9", "s", {"x": 1, "y": Measurement(2.0, "the y")}, Compare("x", "<", "y"))
+    assert c.measurements == {"x": Measurement(1.0), "y": Measurement(2.0, "the y")}
