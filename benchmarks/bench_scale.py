@@ -34,11 +34,13 @@ def local2():
 
 def test_seeds_per_second_local2_vs_serial(benchmark, request, local2):
     short = float(request.config.getoption("benchmark_max_time")) < 1.0
-    n, horizon, rounds = (64, 1.0, 2) if short else (512, 2.0, 3)
+    # long mode: 384 seeds stay one chunk in serial at a 2 s horizon (416 fit the default budget) and split in two on local:2
+    n, horizon, rounds = (64, 1.0, 2) if short else (384, 2.0, 3)
     seeds = list(range(n))
 
-    def serial():
-        return e1_monte_carlo(seeds, horizon=horizon)
+    def serial():  # the peer on the local backend even when compare() calls it inside the local:2 block below
+        with scheduler(None):
+            return e1_monte_carlo(seeds, horizon=horizon)
 
     with scheduler(local2):
         def on_local2():
