@@ -259,11 +259,7 @@ class ArmScenario:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "ArmScenario":
-        data = validate.read_toml_file(path, "scenario file")
-        try:
-            return cls.from_dict(data)
-        except ConfigError as exc:
-            raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
+        return validate.build_from_toml_file(path, cls.from_dict)
 
 
 def names_a_robot(path) -> bool:

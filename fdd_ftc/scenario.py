@@ -382,11 +382,7 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
         """Load a TOML scenario (UTF-8, a byte-order mark allowed); errors name the file and the entry."""
-        data = validate.read_toml_file(path, "scenario file")
-        try:
-            return cls.from_dict(data)
-        except ConfigError as exc:
-            raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
+        return validate.build_from_toml_file(path, cls.from_dict)
 
     def to_dict(self) -> dict:
         """Plain-data form (TOML/JSON friendly) of this scenario; ``from_dict`` inverts it."""

@@ -253,3 +253,12 @@ def read_toml_file(value, field: str) -> dict:
         raise ConfigError(field, str(value), f"is not valid TOML ({exc})") from None
     except RecursionError:
         raise ConfigError(field, str(value), "is not valid TOML (nested too deeply)") from None
+
+
+def build_from_toml_file(path, build):
+    """``build(table)`` of the TOML scenario file ``path``; a ConfigError it raises names the file too."""
+    data = read_toml_file(path, "scenario file")
+    try:
+        return build(data)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.value, exc.rule, source=Path(path).name) from None
