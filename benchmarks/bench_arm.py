@@ -78,12 +78,12 @@ def test_ur5_a_aekf_step(benchmark, ur5, B):
     where pinocchio's sin/cos alone take 10x longer and the time depends on how long the timer ran."""
     from harness import filterpy_bare_step
 
-    from fdd_ftc.arm_loop import simulate_arm
     from fdd_ftc.control.computed_torque import ComputedTorque
     from fdd_ftc.estimation.ekf import FilterConfig
     from fdd_ftc.experiments.e8_ur5 import e8_scenario
+    from fdd_ftc.loop import simulate
 
-    rec = simulate_arm(e8_scenario(2.0, range(B), faults=False).with_(horizon=0.2), ComputedTorque(arm=ur5))
+    rec = simulate(e8_scenario(2.0, range(B), faults=False).with_(horizon=0.2), ComputedTorque(arm=ur5))
     u, y, N = np.ascontiguousarray(rec.u_applied), np.ascontiguousarray(rec.y), rec.t.size
     filt = FilterConfig(name="a_aekf", arm=ur5, Q0=1e-20, R0=1e-20).build()
     filt.reset(B)
@@ -107,13 +107,13 @@ def test_ur5_closed_loop_step(benchmark, ur5, B):
     RNEA for the law): the ratio is the share of the time pinocchio itself takes."""
     import pinocchio as pin
 
-    from fdd_ftc.arm_loop import simulate_arm
     from fdd_ftc.arm_scenario import ArmScenario
     from fdd_ftc.control.ftc import FaultTolerant
     from fdd_ftc.control.ntsc import NTSC
     from fdd_ftc.estimation.decision import ThresholdDecision
     from fdd_ftc.estimation.ekf import FilterConfig
     from fdd_ftc.experiments.e8_ur5 import e8_scenario
+    from fdd_ftc.loop import simulate
 
     steps = 20
     sc = e8_scenario(1.0, range(B)).with_(horizon=steps * 1e-3)
@@ -121,8 +121,8 @@ def test_ur5_closed_loop_step(benchmark, ur5, B):
 
     def ours():
         est = FilterConfig(name="a_aekf", arm=ur5, Q0=1e-20, R0=1e-20).build()
-        simulate_arm(sc, FaultTolerant(NTSC(arm=ur5)), estimator=est, decision=ThresholdDecision((0.1,) * 6, n_actuators=6),
-                     feedback="estimate")
+        simulate(sc, FaultTolerant(NTSC(arm=ur5)), estimator=est, decision=ThresholdDecision((0.1,) * 6, n_actuators=6),
+                 feedback="estimate")
 
     m, d = ur5.model, ur5.model.createData()
     q, v, t = _sample(B)

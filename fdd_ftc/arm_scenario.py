@@ -2,7 +2,7 @@
 per-actuator faults, constant diagonal noise, torque limits from the URDF, seeds; and its plant block.
 
 The 2-DoF `fdd_ftc.scenario.Scenario` keeps the paper's set-up (and the compiled fast path); this is its
-generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.arm_loop.simulate_arm`. TOML layout
+generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.loop.simulate`. TOML layout
 (keys as in `Scenario` where they mean the same)::
 
     name = "ur5_example"
@@ -315,6 +315,15 @@ class ArmPlant:
 
     def step(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho=0.0) -> np.ndarray:
         return self.advance(x, self.saturate(u), t, dt, rho)
+
+    def sample_step(self, x: np.ndarray, u: np.ndarray, t: float, dt: float, rho: np.ndarray, w: np.ndarray,
+                    x_out: np.ndarray, ua_out: np.ndarray) -> None:
+        """One sample of the closed loop (`fdd_ftc.plant.Plant.sample_step` on n joints): ``ua = sat(u)`` (D5)
+        into ``ua_out`` (B, n), the step of :meth:`advance` under ``ua`` and ``ρ`` held (D3), then the
+        process-noise increment ``w`` (B, n) on the velocities (D4) into ``x_out`` (B, 2n)."""
+        ua_out[...] = self.saturate(u)
+        x_out[...] = self.advance(x, ua_out, t, dt, rho)
+        x_out[:, self.arm.n:] += w
 
 
 __all__ = ["ArmPlant", "ArmScenario", "load_arm"]

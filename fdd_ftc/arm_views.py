@@ -1,4 +1,4 @@
-"""Recordings of n-joint runs (`fdd_ftc.arm_loop.ArmSimResult`): the arm in 3-D and the per-joint series.
+"""Recordings of n-joint runs (a `fdd_ftc.loop.SimResult` of an `ArmScenario`): the arm in 3-D and the per-joint series.
 
 Entity paths follow SPEC §6 with one leaf per joint: ``truth/theta<i>``, ``reference/theta<i>``,
 ``tracking/<controller>/e<i>``, ``control/<controller>/u<i>``, ``fault/true/rho<i>``, and ``arm/<controller>``,

@@ -17,12 +17,12 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-Reference = tuple[np.ndarray, np.ndarray, np.ndarray]  # (θd, θ̇d, θ̈d), each (2,)
+Reference = tuple[np.ndarray, np.ndarray, np.ndarray]  # (θd, θ̇d, θ̈d), each (n,): n = 2 on the paper's arm
 
 
 @dataclass
 class ControlOutput:
-    """Controller output: torque ``u`` (B, 2) and diagnostics (each (B, k)), e.g. ``{"psi": ...}``."""
+    """Controller output: torque ``u`` (B, n) and diagnostics (each (B, k)), e.g. ``{"psi": ...}``."""
 
     u: np.ndarray
     extras: dict[str, np.ndarray] = field(default_factory=dict)
@@ -30,7 +30,7 @@ class ControlOutput:
 
 @dataclass
 class EstimateOutput:
-    """Estimator output: state estimate (B, 4), fault estimate (B, 2) or None, diagnostics (each (B, k))."""
+    """Estimator output: state estimate (B, 2n), fault estimate (B, n) or None, diagnostics (each (B, k))."""
 
     x_hat: np.ndarray
     rho_hat: np.ndarray | None = None
@@ -39,7 +39,7 @@ class EstimateOutput:
 
 @dataclass
 class SensorOutput:
-    """Sensor output: measurement ``y`` (B, 2) — NaN where a sample is lost — and diagnostics (each (B, k))."""
+    """Sensor output: measurement ``y`` (B, n) — NaN where a sample is lost — and diagnostics (each (B, k))."""
 
     y: np.ndarray
     extras: dict[str, np.ndarray] = field(default_factory=dict)
@@ -50,7 +50,7 @@ class Sensor(Protocol):
     def reset(self, seeds: tuple[int, ...]) -> None: ...
 
     def __call__(self, t: float, x: np.ndarray) -> SensorOutput:
-        """The measurement of the true state ``x`` (B, 4) at sample ``t``; called once per sample, in order."""
+        """The measurement of the true state ``x`` (B, 2n) at sample ``t``; called once per sample, in order."""
         ...
 
 
@@ -59,7 +59,7 @@ class ProcessNoiseSource(Protocol):
     def reset(self, seeds: tuple[int, ...]) -> None: ...
 
     def __call__(self, t: float) -> np.ndarray:
-        """The increment (B, 2) added to the joint velocities after the plant step from ``t`` (D4)."""
+        """The increment (B, n) added to the joint velocities after the plant step from ``t`` (D4)."""
         ...
 
 

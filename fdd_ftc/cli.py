@@ -383,12 +383,10 @@ def _cmd_simulate(args) -> int:
 
 def _simulate_arm(args, out) -> int:
     """``fdd-ftc simulate`` for a scenario of an n-joint arm: computed torque on the true state (D23)."""
-    import numpy as np
-
-    from .arm_loop import simulate_arm
     from .arm_scenario import ArmScenario
     from .arm_views import log_arm_simulation
     from .control import ComputedTorque
+    from .loop import simulate
     from .recording import Recording
 
     scenario = ArmScenario.from_toml(args.scenario)
@@ -397,12 +395,10 @@ def _simulate_arm(args, out) -> int:
         if args.seeds > len(seeds):
             raise ConfigError("--seeds", args.seeds, f"the scenario lists {len(seeds)} seeds; ask for at most {len(seeds)}")
         seeds = seeds[: args.seeds]
-    result = simulate_arm(scenario, ComputedTorque(arm=scenario.arm), seeds=seeds)
+    result = simulate(scenario, ComputedTorque(arm=scenario.arm), seeds=seeds, progress=not args.no_progress)
     with Recording(out, f"simulate-{scenario.name}", seed=seeds[0]) as rec:
         log_arm_simulation(rec, result, "computed_torque", run=0)
-    for i in np.flatnonzero(np.isfinite(result.diverged_at)):
-        print(f"fdd-ftc: warning: run {i} (seed {seeds[i]}) diverged at t = {result.diverged_at[i]:g} s; later samples are NaN",
-              file=sys.stderr)
+    _warn_diverged(result)
     print(out)
     return 0
 

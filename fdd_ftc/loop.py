@@ -1,11 +1,13 @@
 """The closed loop, wired in one place: plant -> sensor -> estimator -> decision -> controller -> plant.
 
 `simulate` runs a batch of seeds in one vectorised pass (leading axis B = len(seeds)). Each seed owns
-its random streams, so a batch gives the same numbers as the seeds run one at a time.
+its random streams, so a batch gives the same numbers as the seeds run one at a time. The scenario is the
+paper's 2-DoF arm (`fdd_ftc.scenario.Scenario`) or any n-joint arm (`fdd_ftc.arm_scenario.ArmScenario`,
+issue 13): one loop for both; below, n = 2 on the paper's arm (state 2n, encoders and torques n).
 
 Per sample k (t_k = k Te), in this order:
 
-1. sensor block: ``y_k`` from the true state, by default ``[θ1, θ2]_k + v_k``, ``v_k ~ N(0, R(t_k))`` (D4),
+1. sensor block: ``y_k`` from the true state, by default ``θ_k + v_k``, ``v_k ~ N(0, R(t_k))`` (D4, D35),
    with the scenario's dropouts, spikes and sensor events (`fdd_ftc.sensor.EncoderSensor`)
 2. estimator (optional): predict with the torque applied at k−1, update with ``y_k`` -> ``x̂_k, ρ̂_k``
 3. decision (optional): flags ``g_ρ = |ρ̂| > Th`` (Eq. 20)
@@ -14,7 +16,7 @@ Per sample k (t_k = k Te), in this order:
    block's ``w_k``, by default ``~ N(0, Q(t_k))``, added to the joint velocities (D4, `fdd_ftc.noise.ProcessNoise`).
 
 The default sensor and process noise share one `fdd_ftc.noise.WhiteNoise` (one Generator per seed,
-columns 0-1 process noise, 2-3 encoder noise), so they draw exactly the numbers of the first version.
+columns 0..n−1 process noise, n..2n−1 encoder noise), so they draw exactly the numbers of the first version.
 
 Decision (SPEC is silent): the estimator is fed the *saturated* torque, which the drive electronics know.
 
@@ -44,13 +46,15 @@ from .blocks import Controller, Estimator, ProcessNoiseSource, Sensor, SensorOut
 from .errors import ConfigError
 from .noise import CHUNK, ProcessNoise, WhiteNoise, covariance_factor  # noqa: F401  (covariance_factor: public here)
 from .progress import progress_bar
+from .arm_scenario import ArmScenario
+from .plant import Plant
 from .scenario import Scenario
 from .sensor import EncoderSensor
 from .validate import require_memory
 
 FEEDBACK = ("true", "estimate")
 OUTPUTS = ("x", "y", "u", "u_applied", "x_hat", "rho_hat", "flags")  # the per-sample arrays of a SimResult
-WIDTHS = {"x": 4, "y": 2, "u": 2, "u_applied": 2, "x_hat": 4, "rho_hat": 2, "flags": 2}
+WIDTH_PER_JOINT = {"x": 2, "y": 1, "u": 1, "u_applied": 1, "x_hat": 2, "rho_hat": 1, "flags": 1}  # per joint: x, x̂ are 2n wide
 EXTRA_SOURCES = ("control", "estimator", "sensor")  # extras are stored as "<source>/<name>"
 DEFAULT_OUTPUTS = ("x", "y", "u_applied", "x_hat", "rho_hat", "flags", "control/*")  # what the experiments read
 ALL_OUTPUTS = OUTPUTS + tuple(f"{s}/*" for s in EXTRA_SOURCES)
@@ -99,9 +103,9 @@ class Extras(dict):
 class SimResult:
     """Time series of a batch of closed-loop runs. Batched arrays are (B, N+1, ...).
 
-    ``x`` (B, N+1, 4) true state, ``y`` (B, N+1, 2) measurements, ``u`` / ``u_applied`` (B, N+1, 2) commanded /
-    saturated torque, ``x_hat`` (B, N+1, 4), ``rho_hat`` (B, N+1, 2), ``flags`` (B, N+1, 2) bool (None without
-    estimator / fault estimate / decision), ``rho`` (N+1, 2) true fault, ``theta_d`` (N+1, 2) reference,
+    ``x`` (B, N+1, 2n) true state, ``y`` (B, N+1, n) measurements, ``u`` / ``u_applied`` (B, N+1, n) commanded /
+    saturated torque, ``x_hat`` (B, N+1, 2n), ``rho_hat`` (B, N+1, n), ``flags`` (B, N+1, n) bool (None without
+    estimator / fault estimate / decision), ``rho`` (N+1, n) true fault, ``theta_d`` (N+1, n) reference,
     ``extras`` (``"control/psi"``, ``"estimator/p_diag"``, ...), ``diverged_at`` (B,) seconds or inf.
     A field not in ``stored`` raises :class:`OutputNotStoredError` when read.
     """
@@ -131,8 +135,8 @@ class SimResult:
 
     @property
     def error(self) -> np.ndarray:
-        """Tracking error ``e = θ − θd``, (B, N+1, 2)."""
-        return self.x[..., :2] - self.theta_d
+        """Tracking error ``e = θ − θd``, (B, N+1, n)."""
+        return self.x[..., : self.scenario.n] - self.theta_d
 
     def run(self, i: int) -> "SimResult":
         """The i-th run of the batch as a batch of one."""
@@ -213,15 +217,15 @@ def _stage_rows(batch: int) -> int:
     return int(np.clip(STAGE_BYTES // (32 * max(batch, 1)), 16, 64))
 
 
-def _bytes_per_run_step(base) -> int:
-    return sum(WIDTHS[n] * (1 if n == "flags" else 8) for n in base)
+def _bytes_per_run_step(base, joints: int) -> int:
+    return sum(WIDTH_PER_JOINT[name] * joints * (1 if name == "flags" else 8) for name in base)
 
 
-def _require_memory(scenario: Scenario, batch: int, base, extra_bytes: float = 0.0) -> float:
+def _require_memory(scenario: Scenario | ArmScenario, batch: int, base, extra_bytes: float = 0.0) -> float:
     """Refuse (ConfigError on ``seeds``) a simulation whose arrays would not fit; returns the estimate."""
-    n = scenario.n_steps + 1
-    per_run = CHUNK * 8 * 8 + _stage_rows(batch) * 8 * 40 + 4096  # noise chunks, staging, a Generator
-    nbytes = batch * n * _bytes_per_run_step(base) + extra_bytes + 80.0 * n + batch * per_run
+    n, j = scenario.n_steps + 1, scenario.n
+    per_run = CHUNK * 8 * 4 * j + _stage_rows(batch) * 8 * 20 * j + 4096  # noise chunks, staging, a Generator
+    nbytes = batch * n * _bytes_per_run_step(base, j) + extra_bytes + 40.0 * j * n + batch * per_run
     require_memory(nbytes, "seeds", batch, f"simulate ({batch} runs x {n} samples of {scenario.name!r})")
     return nbytes
 
@@ -279,7 +283,7 @@ class _ExtraStore:
 
 
 def simulate(
-    scenario: Scenario,
+    scenario: Scenario | ArmScenario,
     controller: Controller,
     *,
     estimator: Estimator | None = None,
@@ -295,7 +299,8 @@ def simulate(
 
     Parameters
     ----------
-    scenario : the plant, horizon, faults, noise and sensor set-up (``fdd_ftc.scenario.Scenario``).
+    scenario : the plant, horizon, faults, noise and sensor set-up: the paper's arm (``fdd_ftc.scenario.Scenario``)
+        or an n-joint arm (``fdd_ftc.arm_scenario.ArmScenario``; blocks built for its ``arm``, e.g. ``NTSC(arm=...)``).
     controller : block ``(t, x, ref, ρ̂, flags) -> ControlOutput`` (``fdd_ftc.blocks.Controller``).
     estimator : optional block ``(u_prev, y) -> EstimateOutput``; needed for ``feedback="estimate"``.
     decision : optional block ``ρ̂ -> flags``; without it all flags stay down.
@@ -311,8 +316,8 @@ def simulate(
     Inputs handed to a block (the state, the measurement, the previous torque) are views valid during
     the call; a block that keeps one must copy it.
     """
-    if not isinstance(scenario, Scenario):
-        raise ConfigError("scenario", scenario, "must be a fdd_ftc.scenario.Scenario")
+    if not isinstance(scenario, (Scenario, ArmScenario)):
+        raise ConfigError("scenario", scenario, "must be a fdd_ftc.scenario.Scenario or a fdd_ftc.arm_scenario.ArmScenario")
     _check_block(controller, Controller, "controller", "controller")
     if estimator is not None:
         _check_block(estimator, Estimator, "estimator", "estimator")
@@ -328,7 +333,7 @@ def simulate(
         raise ConfigError("feedback", feedback, "'estimate' needs an estimator block")
     base, patterns = _parse_outputs(outputs)
     seeds = _seed_tuple(scenario, seeds, base)
-    B, N, Te = len(seeds), scenario.n_steps, scenario.Te
+    B, N, Te, J = len(seeds), scenario.n_steps, scenario.Te, scenario.n
     stored = set(base) - ({"x_hat", "rho_hat"} if estimator is None else set()) - ({"flags"} if decision is None else set())
     planned = [_require_memory(scenario, B, stored)]
 
@@ -341,12 +346,12 @@ def simulate(
     rho = scenario.rho(t)
     theta_d, dtheta_d, ddtheta_d = scenario.reference.sample(t)
     own_blocks = sensor is None and process_noise is None  # the scenario's D4 sensor and process noise
-    white = WhiteNoise(seeds) if sensor is None or process_noise is None else None
+    white = WhiteNoise(seeds, width=2 * J) if sensor is None or process_noise is None else None
     sensor = EncoderSensor.from_scenario(scenario, white) if sensor is None else sensor
     process_noise = ProcessNoise.from_scenario(scenario, white) if process_noise is None else process_noise
 
     n, C = N + 1, _stage_rows(B)
-    full = lambda name, dtype=float: np.empty((B, n, WIDTHS[name]), dtype=dtype) if name in stored else None
+    full = lambda name, dtype=float: np.empty((B, n, WIDTH_PER_JOINT[name] * J), dtype=dtype) if name in stored else None
     fused = _fused_blocks(plant, controller, estimator, decision, sensor, process_noise, patterns, theta_d, own_blocks)
     if fused is not None:
         controller.reset(B)
@@ -359,20 +364,20 @@ def simulate(
             feedback, stored, patterns, B, N, full, budget, progress)
         return _finish(scenario, seeds, t, rho, theta_d, res, extra_arrays, seen, stop, rho_given, estimator, base)
     res = {name: full(name) for name in ("x", "y", "u", "u_applied")}
-    Sx = np.empty((C + 1, B, 4))  # x_k staged; row C is the first state of the next chunk
+    Sx = np.empty((C + 1, B, 2 * J))  # x_k staged; row C is the first state of the next chunk
     Sx[0] = np.array(scenario.x0)
-    Sua = np.empty((C, B, 2))
-    Sy = np.empty((C, B, 2)) if res["y"] is not None else None
-    Su = np.empty((C, B, 2)) if res["u"] is not None else None
+    Sua = np.empty((C, B, J))
+    Sy = np.empty((C, B, J)) if res["y"] is not None else None
+    Su = np.empty((C, B, J)) if res["u"] is not None else None
     Sxh = Srh = Sfl = None
     rho_given = None  # does the estimator give ρ̂ (decided on its first output)
     if estimator is not None:
         estimator.reset(B)
-        Sxh = np.empty((C, B, 4))
+        Sxh = np.empty((C, B, 2 * J))
         res["x_hat"] = full("x_hat")
     if decision is not None:
         res["flags"] = full("flags", bool)
-        Sfl = np.zeros((C, B, 2), dtype=bool) if res["flags"] is not None else None
+        Sfl = np.zeros((C, B, J), dtype=bool) if res["flags"] is not None else None
     controller.reset(B)
     sensor.reset(seeds)
     process_noise.reset(seeds)
@@ -395,9 +400,9 @@ def simulate(
         for store in extras.values():
             store.flush(k0, m)
 
-    zero_rho = np.zeros((B, 2))
-    no_flags = np.zeros((B, 2), dtype=bool)
-    u_prev = np.zeros((B, 2))
+    zero_rho = np.zeros((B, J))
+    no_flags = np.zeros((B, J), dtype=bool)
+    u_prev = np.zeros((B, J))
     k0 = 0
     steps = progress_bar(range(n), desc=f"simulate {scenario.name}", enabled=progress, unit="step")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # divergence is detected, not warned
@@ -419,7 +424,7 @@ def simulate(
                 if rho_given is None:
                     rho_given = est.rho_hat is not None
                     if rho_given:
-                        Srh = np.empty((C, B, 2))
+                        Srh = np.empty((C, B, J))
                         res["rho_hat"] = full("rho_hat")
                 if rho_given:
                     if est.rho_hat is None:
@@ -482,7 +487,7 @@ def _fused_blocks(plant, controller, estimator, decision, sensor, process_noise,
     from .estimation.ekf import AdaptiveEKF
     from .kernels.closed_loop import LAW_NTSC, LAW_SMC
 
-    if not (kernels.ENABLED and own_blocks and plant.integrator == "rk4" and sensor.plain):
+    if not (kernels.ENABLED and own_blocks and type(plant) is Plant and plant.integrator == "rk4" and sensor.plain):
         return None
     if any(p.startswith(("estimator/", "sensor/")) for p in patterns):
         return None

@@ -121,7 +121,8 @@ class ProcessNoise:
 
     @classmethod
     def from_scenario(cls, scenario, white: WhiteNoise | None = None) -> "ProcessNoise":
-        return cls(scenario.noise, scenario.Te, white)
+        """The process noise of a `Scenario` or an `ArmScenario` (its noise factors, D4 / D35)."""
+        return cls(scenario.noise_schedule(), scenario.Te, white, factors=scenario.noise_factors("Q"))
 
     def reset(self, seeds) -> None:
         if self._own:

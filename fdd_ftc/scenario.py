@@ -60,6 +60,7 @@ import numpy as np
 
 from . import validate
 from .errors import ConfigError
+from .noise import ScheduledFactors
 from .params import ArmParams
 from .plant import INTEGRATORS, Plant
 from .reference import Reference
@@ -312,6 +313,19 @@ class Scenario:
         check_compound_fault(self.faults, 2)
 
     # -- derived quantities -------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Joints (and actuators) of the paper's planar arm: 2 (an n-joint arm: `fdd_ftc.arm_scenario.ArmScenario`)."""
+        return 2
+
+    def noise_schedule(self) -> NoiseSchedule:
+        """The true noise, Q(t) and R(t) (D4); the loop's sensor and process-noise blocks draw from it."""
+        return self.noise
+
+    def noise_factors(self, cov: str) -> ScheduledFactors:
+        """The factors ``L(t_k)`` of ``cov`` ("Q" or "R"): the eigen-factors of each segment's covariance (D4)."""
+        return ScheduledFactors(self.noise, cov, self.Te)
+
     @property
     def n_steps(self) -> int:
         return int(round(self.horizon / self.Te))  # a whole number up to round-off (checked on construction)

@@ -189,7 +189,8 @@ class EncoderSensor:
 
     @classmethod
     def from_scenario(cls, scenario, white: WhiteNoise | None = None) -> "EncoderSensor":
-        return cls(scenario.noise, scenario.Te, scenario.sensor, white)
+        """The encoders of a `Scenario` or an `ArmScenario` (its noise factors, D4 / D35)."""
+        return cls(scenario.noise_schedule(), scenario.Te, scenario.sensor, white, factors=scenario.noise_factors("R"))
 
     def reset(self, seeds) -> None:
         seeds = tuple(int(s) for s in seeds)

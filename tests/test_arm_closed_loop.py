@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from fdd_ftc.arm import AnalyticArm
-from fdd_ftc.arm_loop import simulate_arm
 from fdd_ftc.arm_scenario import ArmScenario, load_arm
 from fdd_ftc.control.computed_torque import ComputedTorque
 from fdd_ftc.control.ftc import FaultTolerant, TrueFault
@@ -76,7 +75,7 @@ def test_generic_closed_loop_on_the_analytic_arm_equals_the_2dof_loop():
     c, e, d = blocks(None)
     ref = simulate(sc, c, estimator=e, decision=d, feedback="estimate")
     c, e, d = blocks(asc.arm)
-    gen = simulate_arm(asc, c, estimator=e, decision=d, feedback="estimate")
+    gen = simulate(asc, c, estimator=e, decision=d, feedback="estimate")
     np.testing.assert_array_equal(gen.y[:, 0], ref.y[:, 0])  # the same noise streams
     np.testing.assert_allclose(gen.x, ref.x, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(gen.x_hat, ref.x_hat, rtol=1e-7, atol=1e-7)
@@ -109,7 +108,7 @@ def test_ur5_batch_equals_each_seed_alone(ur5):
 
     def run(seeds):
         est = FilterConfig(name="a_aekf", arm=ur5).build()
-        return simulate_arm(sc, FaultTolerant(NTSC(arm=ur5)), estimator=est,
+        return simulate(sc, FaultTolerant(NTSC(arm=ur5)), estimator=est,
                             decision=ThresholdDecision((0.1,) * 6, n_actuators=6), feedback="estimate", seeds=seeds)
 
     batch = run((0, 1, 2))
@@ -142,7 +141,7 @@ def test_divergence_is_reported_when_and_which_run(ur5):
                 u[1] = np.nan  # run 1 from t = 0.01 s
             return ControlOutput(u=u)
 
-    res = simulate_arm(sc, Blowup())
+    res = simulate(sc, Blowup())
     assert res.diverged_at[0] == np.inf and res.diverged_at[1] == pytest.approx(0.01)
     assert np.isnan(res.x[1, 12:]).all() and np.isfinite(res.x[0]).all()
 
@@ -255,3 +254,19 @@ def test_compiled_positive_definite_test_gives_the_reference_pivots_verdicts():
                 np.testing.assert_array_equal(got, is_positive_definite_reference(A, tol))
                 seen.update(got.tolist())
     assert seen == {True, False}
+
+
+def test_one_loop_stores_what_is_asked_on_n_joints(ur5):
+    """`simulate` runs an ArmScenario through the same loop as the 2-DoF arm: ``outputs`` selects the arrays
+    (n or 2n wide), an output not asked for is an error when read, and an impossible batch is refused up front."""
+    from fdd_ftc.loop import OutputNotStoredError
+
+    sc = _ur5_scenario(horizon=0.01, seeds=(3, 4))
+    res = simulate(sc, NTSC(arm=ur5), outputs=("x", "u", "u_applied"))
+    assert res.x.shape == (2, 11, 12) and res.u.shape == res.u_applied.shape == (2, 11, 6)
+    np.testing.assert_array_equal(res.u_applied, np.clip(res.u, -sc.tau_max, sc.tau_max))  # D5 per joint
+    assert res.error.shape == (2, 11, 6)
+    with pytest.raises(OutputNotStoredError, match="y"):
+        res.y
+    with pytest.raises(ConfigError, match="seeds"):
+        simulate(sc.with_(horizon=10.0), NTSC(arm=ur5), seeds=range(10**7))

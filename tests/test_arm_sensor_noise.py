@@ -1,4 +1,4 @@
-"""n-joint sensor events, time-varying noise and disturbance in `simulate_arm` (issue 13, D35).
+"""n-joint sensor events, time-varying noise and disturbance in `simulate` (issue 13, D35).
 
 - n = 2 (the analytic arm as an `ArmScenario`) gives the 2-DoF loop's numbers for a noise schedule with a
   full covariance, bias/stuck/dropout events, random dropouts and spikes, and the D6 disturbance.
@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from fdd_ftc.arm import AnalyticArm
-from fdd_ftc.arm_loop import simulate_arm
 from fdd_ftc.arm_scenario import ArmScenario, load_arm
 from fdd_ftc.control.ntsc import NTSC
 from fdd_ftc.errors import ConfigError
@@ -48,7 +47,7 @@ def test_n2_arm_path_equals_the_2dof_path_with_schedule_events_and_disturbance()
         return FilterConfig(name="a_aekf", arm=arm, Q0=1e-6, R0=1e-4).build()
 
     ref = simulate(sc, NTSC(P), estimator=est(None), feedback="estimate")
-    gen = simulate_arm(asc, NTSC(P, arm=asc.arm), estimator=est(asc.arm), feedback="estimate")
+    gen = simulate(asc, NTSC(P, arm=asc.arm), estimator=est(asc.arm), feedback="estimate")
     np.testing.assert_array_equal(gen.y[:, 0], ref.y[:, 0])  # the same noise, spikes and dropouts at k = 0
     assert np.array_equal(np.isnan(gen.y), np.isnan(ref.y)) and np.isnan(gen.y).any()  # dropouts where the 2-DoF has them
     np.testing.assert_allclose(gen.y, ref.y, rtol=1e-9, atol=1e-9)
@@ -91,7 +90,7 @@ def test_ur5_batch_equals_each_seed_alone_with_events_schedule_and_disturbance()
     ur5 = sc.arm
 
     def run(seeds):
-        return simulate_arm(sc, NTSC(arm=ur5), estimator=FilterConfig(name="a_aekf", arm=ur5, Q0=1e-6, R0=1e-3).build(),
+        return simulate(sc, NTSC(arm=ur5), estimator=FilterConfig(name="a_aekf", arm=ur5, Q0=1e-6, R0=1e-3).build(),
                             feedback="estimate", seeds=seeds)
 
     batch = run((0, 1, 2))
@@ -115,7 +114,7 @@ def test_constant_noise_keeps_the_per_joint_numbers():
     """Per-joint Q, R (no schedule): v_k = √r_i z_i exactly as before D35, whatever the ordering of r."""
     R = (1e-3, 1e-5, 1e-4, 1e-2, 1e-6, 1e-3)
     sc = _ur5_scenario(R=R, seeds=(4,))
-    res = simulate_arm(sc, NTSC(arm=sc.arm))
+    res = simulate(sc, NTSC(arm=sc.arm))
     z = np.random.default_rng(4).standard_normal((256, 12))
     np.testing.assert_array_equal(res.y[0, 0], np.array(sc.x0[:6]) + np.sqrt(R) * z[0, 6:])
 
@@ -129,7 +128,7 @@ def test_toml_noise_sensor_and_disturbance(tmp_path):
     sc = ArmScenario.from_toml(tmp_path / "ok.toml")
     assert sc.disturbance == 0.2 and len(sc.noise.segments) == 2 and sc.noise.segments[0].R[3][3] == 1e-4
     assert sc.sensor.dropout_probability == (0.01,) * 6 and sc.sensor.events[0].encoder == 6
-    res = simulate_arm(sc, NTSC(arm=sc.arm))
+    res = simulate(sc, NTSC(arm=sc.arm))
     assert res.y.shape == (1, 11, 6)
     bad = {
         top + 'Q = 1e-7\n' + arm + '[[noise]]\nstart = 0.0\nR = 1e-3\n': "noise",

@@ -52,7 +52,6 @@ import numpy as np
 import pandas as pd
 import rerun as rr
 
-from ..arm_loop import simulate_arm
 from ..arm_scenario import ArmScenario
 from ..arm_views import arm_frames_3d
 from ..claims import AllOf, AnyOf, Claim, Compare, Measurement
@@ -73,6 +72,7 @@ from ..estimation.evaluation import paired_lower
 from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time, rho_rmse_steady
 from ..estimation.run import run_filter
 from ..figures import arm_fdd_ftc
+from ..loop import simulate
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
 from ..recording import Recording
 from ..reference import Reference
@@ -176,7 +176,7 @@ def _calibrate(ctx, prof, horizon):
     calibration record (a contender is calibrated on it too, D36)."""
     cal_seeds = [1000 + ctx.base_seed + i for i in range(prof["cal_seeds"])]
     sc = e8_scenario(horizon, cal_seeds, faults=False)
-    rec = simulate_arm(sc, ComputedTorque(arm=sc.arm))
+    rec = simulate(sc, ComputedTorque(arm=sc.arm))
     out = {}
     for name in ("aekf", "a_aekf"):
         res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
@@ -213,15 +213,15 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     # recorded runs under computed torque on the true state (D23), fault-free and faulty
     ct = ComputedTorque(arm=arm)
-    rec_free = simulate_arm(sc_free, ct)
-    rec_fault = simulate_arm(sc, ct)
+    rec_free = simulate(sc_free, ct)
+    rec_fault = simulate(sc, ct)
     est, est_rmse = _estimation(ctx, sc_free, seeds, rec_free)
     thresholds, cal_seeds, cal_run = _calibrate(ctx, prof, H)
     fdd = _fdd(ctx, sc, seeds, rec_fault, thresholds)
 
     # control: SMC vs NTSC on the true state, fault-free
-    ctrl = {"smc": simulate_arm(sc_free, SMC(gains=smc_gains, arm=arm)),
-            "ntsc": simulate_arm(sc_free, NTSC(gains=ntsc_gains, arm=arm))}
+    ctrl = {"smc": simulate(sc_free, SMC(gains=smc_gains, arm=arm)),
+            "ntsc": simulate(sc_free, NTSC(gains=ntsc_gains, arm=arm))}
     q, dq, ddq = sc.reference.sample(rec_free.t)
     u_ref = arm.inverse_dynamics(q, dq, ddq)  # the torque that tracks θd exactly
     after = rec_free.t >= STARTUP * H
@@ -232,9 +232,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     loop = {}
     for v in ("ntsc", "ntsc_ftc"):
         c = NTSC(gains=ntsc_gains, arm=arm)
-        loop[v] = simulate_arm(sc, FaultTolerant(c) if v == "ntsc_ftc" else c, estimator=_filter("a_aekf", sc, ctx).build(),
-                               decision=decision, feedback="estimate", control_extras=("rho_used",))
-    loop["ntsc_ftc_ideal"] = simulate_arm(sc, TrueFault(FaultTolerant(NTSC(gains=ntsc_gains, arm=arm)), sc.rho))
+        loop[v] = simulate(sc, FaultTolerant(c) if v == "ntsc_ftc" else c, estimator=_filter("a_aekf", sc, ctx).build(),
+                           decision=decision, feedback="estimate")
+    loop["ntsc_ftc_ideal"] = simulate(sc, TrueFault(FaultTolerant(NTSC(gains=ntsc_gains, arm=arm)), sc.rho))
 
     tables = _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains)
     claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
@@ -485,7 +485,7 @@ STATUS = "contender status"
 @dataclass
 class E8Contenders:
     """What the contenders produced: ``est`` / ``fdd_runs`` {name: EstimatorRun}, ``fdd`` {name: (run, flags,
-    metrics)} of those with ρ̂, ``thresholds`` {name: Th}, ``ctrl`` {name: ArmSimResult or error text}."""
+    metrics)} of those with ρ̂, ``thresholds`` {name: Th}, ``ctrl`` {name: SimResult or error text}."""
 
     n: int
     est: dict = field(default_factory=dict)
@@ -575,7 +575,7 @@ def run_contenders(ctx, sc, sc_free, rec_free, rec_fault, cal_run, est_rmse, fdd
     for c in of_kind(ctx.contenders, "controller"):
         try:
             with np.errstate(all="ignore"):
-                r = simulate_arm(sc_free, CheckedController(c.controller(sc.arm, sc.Te), sc.n))
+                r = simulate(sc_free, CheckedController(c.controller(sc.arm, sc.Te), sc.n))
         except Exception as exc:  # a controller that cannot drive the UR5 is its rows' text (D37)
             cont.ctrl[c.name] = error_text(exc)
             continue

@@ -12,7 +12,7 @@ function                                figure                       input
 :func:`fault_estimates`                 Fig. 6 (E3)                   t, true ρ, ``{filter: ρ̂ (B, N, 2)}``, Th, flags
 :func:`controller_comparison`           E4                            ``{controller: SimResult}``
 :func:`active_ftc`                      E5                            ``{variant: SimResult}``, faults
-:func:`arm_fdd_ftc`                     E8 (n-joint arm)              t, true ρ, ``{filter: ρ̂}``, Th, ``{variant: ArmSimResult}``
+:func:`arm_fdd_ftc`                     E8 (n-joint arm)              t, true ρ, ``{filter: ρ̂}``, Th, ``{variant: SimResult}``
 :func:`benchmark_convergence`           Table 3 (E6)                  ``{(function, algorithm): [best-so-far]}``, f_min
 :func:`claims_summary`                  all claims                    ``[(experiment, claim id, verdict)]``
 :func:`claims_matrix`                   claims x readings             DataFrame of verdicts (+ numbers)

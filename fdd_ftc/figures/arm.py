@@ -25,7 +25,7 @@ from .faults import RHO_YLIM, _widest_first
 def arm_fdd_ftc(t, rho_true, rho_hat: dict, thresholds: dict, loop: dict, faults, *, run: int = 0,
                 seed: int | None = None, rho_ylim=RHO_YLIM, title: str | None = None):
     """The E8 figure (module docstring) from ``t`` (N,), the true ρ (N, n), ``{filter: ρ̂ (B, N, n)}``,
-    ``{filter: Th (n,)}``, ``{variant: ArmSimResult}`` (its ``error`` (B, N, n)) and the scenario's faults."""
+    ``{filter: Th (n,)}``, ``{variant: SimResult}`` (its ``error`` (B, N, n)) and the scenario's faults."""
     t = np.asarray(t, dtype=float)
     rho_true = np.asarray(rho_true, dtype=float)
     if rho_true.ndim != 2 or rho_true.shape[0] != t.size:
