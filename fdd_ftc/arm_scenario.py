@@ -3,7 +3,7 @@ per-actuator faults, constant diagonal noise, torque limits from the URDF, seeds
 
 The 2-DoF `fdd_ftc.scenario.Scenario` keeps the paper's set-up (and the compiled fast path); this is its
 generic counterpart for any `fdd_ftc.arm.ArmModel`, run by `fdd_ftc.loop.simulate`. TOML layout
-(keys as in `Scenario` where they mean the same)::
+(keys as in `Scenario` where they mean the same; a shipped example: `reproduce/scenarios/arms/ur5_example.toml`)::
 
     name = "ur5_example"
     horizon = 4.0           # s, a whole number of samples Te

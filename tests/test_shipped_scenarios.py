@@ -120,3 +120,20 @@ def test_sensor_dropouts_reach_the_filter_as_missing_samples():
     late = full.t > 12.0
     for r in (full, plain):
         assert np.abs(r.rho_hat[0] - r.rho)[late].max() < 0.05
+
+
+def test_shipped_arm_scenario_loads_and_does_what_its_comments_say():
+    """reproduce/scenarios/arms/ur5_example.toml: a UR5 scenario (issue 13) with the faults its comments name,
+    run by the same `simulate`; the exact-tracking torque of its reference stays within each URDF limit."""
+    from fdd_ftc.arm_scenario import ArmScenario
+
+    path = ROOT / "reproduce/scenarios/arms/ur5_example.toml"
+    sc = ArmScenario.from_toml(path)
+    assert sc.name == path.stem and sc.n == 6 and sc.n_steps == 4000
+    rho = sc.rho([1.0, 1.5, 2.5, 3.5])
+    np.testing.assert_array_equal(rho[:, 1], [0.0, 0.0, 0.7, 0.7])  # shoulder lift: 70 % from 2 s on
+    np.testing.assert_array_equal(rho[:, 2], [0.0, 0.4, 0.4, 0.0])  # elbow: 40 % in [1.2, 3.2) s
+    q, dq, ddq = sc.reference.sample(sc.times()[::10])
+    assert (np.abs(sc.arm.inverse_dynamics(q, dq, ddq)) < sc.tau_max).all()
+    res = simulate(sc.with_(horizon=0.05), ComputedTorque(arm=sc.arm), seeds=[0])
+    assert res.x.shape == (1, 51, 12) and np.isfinite(res.x).all()
