@@ -1,4 +1,5 @@
-"""fdd-ftc: active fault-tolerant control of a 2-DoF manipulator, reproduced and benchmarked.
+"""fdd-ftc: active fault-tolerant control of a 2-DoF manipulator, reproduced and benchmarked, and carried to any
+serial arm (`ArmScenario`: a URDF or an example-robot-data robot through pinocchio).
 
 Blocks (see `fdd_ftc.blocks`): plant (`fdd_ftc.plant`), sensor and loop (`fdd_ftc.loop.simulate`),
 estimators (`fdd_ftc.estimation`), controllers (`fdd_ftc.control`), optimisers (`fdd_ftc.optim`).
@@ -20,10 +21,12 @@ __version__ = "0.1.0"
 _LAZY = {
     "SimResult": "loop", "simulate": "loop", "ArmParams": "params", "Plant": "plant", "Reference": "reference",
     "Fault": "scenario", "NoiseSchedule": "scenario", "NoiseSegment": "scenario", "Scenario": "scenario",
+    "ArmScenario": "arm_scenario",
 }
 __all__ = ["ConfigError", *sorted(_LAZY)]
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .arm_scenario import ArmScenario
     from .loop import SimResult, simulate
     from .params import ArmParams
     from .plant import Plant
