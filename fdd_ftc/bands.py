@@ -50,12 +50,19 @@ def _finite_count(a: np.ndarray) -> np.ndarray:
 def rms_band(errors, *, field: str = "errors") -> Band:
     """``±RMS`` of ``errors`` (runs, N, ...) over the runs, centred on 0."""
     a = _runs(errors, field)
-    n = _finite_count(a)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return rms_band_of_sums(_finite_count(a), np.nansum(a**2, axis=0), a.shape[0])
+
+
+def rms_band_of_sums(count, sum_sq, runs: int) -> Band:
+    """:func:`rms_band` from the count of finite errors and the sum of their squares over ``runs`` runs (what
+    ``fdd_ftc.streaming.SquareSums`` streams over seeds): ``RMS = sqrt(sum_sq / count)``, NaN where count is 0."""
+    n = np.asarray(count)
     with np.errstate(invalid="ignore", divide="ignore"):
-        rms = np.sqrt(np.nansum(a**2, axis=0) / n)
+        rms = np.sqrt(np.asarray(sum_sq, dtype=float) / n)
     rms = np.where(n > 0, rms, np.nan)
     zero = np.where(n > 0, 0.0, np.nan)
-    return Band(zero, -rms, rms, a.shape[0], f"±RMS error over {a.shape[0]} runs", "0", ("−RMS", "+RMS"))
+    return Band(zero, -rms, rms, runs, f"±RMS error over {runs} runs", "0", ("−RMS", "+RMS"))
 
 
 def mean_std_band(samples, *, field: str = "samples") -> Band:

@@ -122,6 +122,7 @@ def monte_carlo(
     keep: Sequence[int] = (),
     jobs: int = 1,
     size: int | None = None,
+    in_process: bool = False,
 ) -> MonteCarloResult:
     """Run ``fn`` over chunks of ``seeds`` on the active backend and fold the results (module docstring).
 
@@ -130,11 +131,13 @@ def monte_carlo(
     size. ``size``: seeds per chunk, instead of the size :func:`chunk_size` picks (results do not depend on it;
     ``Moments`` only to rounding unless it is a multiple of ``SEED_BLOCK``). ``keep``: the seeds whose whole runs
     come back. ``jobs``: local worker processes (ignored on Dask). ``fn`` must be picklable (a module-level
-    function or a ``functools.partial`` of one).
+    function or a ``functools.partial`` of one). ``in_process``: run the chunks one after the other in this
+    process, whatever the backend (the readings study: its chunks read and fill a cache of recorded runs that
+    lives here).
     """
     seeds, keep = _check_seeds(seeds, keep)
     if size is None:
-        size = chunk_size(len(seeds), bytes_per_seed, budget=budget, workers=slots(jobs))
+        size = chunk_size(len(seeds), bytes_per_seed, budget=budget, workers=1 if in_process else slots(jobs))
     elif isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
         raise ConfigError("size", size, "must be a positive number of seeds per chunk")
     size = min(int(size), len(seeds))
@@ -144,7 +147,8 @@ def monte_carlo(
     reduced: dict[str, Any] = {}
     kept: dict[int, Any] = {}
     names = None
-    for chunk, out in zip(chunks, map_items(fn, chunks, jobs)):  # results arrive in chunk (= seed) order
+    outs = map(fn, chunks) if in_process else map_items(fn, chunks, jobs)
+    for chunk, out in zip(chunks, outs):  # results arrive in chunk (= seed) order
         metrics, runs = _unpack(chunk, out)
         if names is None:
             names = set(metrics)

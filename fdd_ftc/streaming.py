@@ -5,6 +5,8 @@ A Monte Carlo chunk (``fdd_ftc.montecarlo``) reduces its runs with ``Reducer.of(
 is that of one reduction (the shape of ``x[0]``), whatever the number of seeds.
 
 - :class:`Moments`: per element count, mean, variance (e.g. a pointwise mean ± std band over seeds).
+- :class:`SquareSums`: per element sum of squares and count of the finite values (the ±RMS band of
+  ``fdd_ftc.bands``, as E1/E2 record and draw it).
 - :class:`Extrema`: per element minimum and maximum.
 - :class:`Counts`: per element number of seeds where a boolean holds (e.g. a flag raised at sample k).
 - :class:`Histogram`: counts of all values in fixed bins, plus those below, above and NaN (quantiles of a
@@ -21,7 +23,8 @@ states folded left to right with Chan, Golub & LeVeque's pairwise update (Chan e
 ``n = na + nb``, ``δ = mb − ma``, ``m = ma + δ nb/n``, ``M2 = M2a + M2b + δ² na nb/n``. So ``Moments.of(x)`` on
 all seeds and any merge of chunks whose sizes are multiples of SEED_BLOCK give identical bits (the Monte
 Carlo mechanism picks such chunk sizes); against ``np.nanmean`` / ``np.nanvar`` the agreement is to rounding
-(about 1e-15 relative), since numpy sums in another order.
+(about 1e-15 relative), since numpy sums in another order. ``SquareSums`` folds its blocks the same way (plain
+addition of the block sums), so with at most SEED_BLOCK seeds it equals ``np.nansum(x**2, axis=0)`` bit for bit.
 """
 
 from __future__ import annotations
@@ -32,7 +35,10 @@ import numpy as np
 
 from .errors import ConfigError
 
-SEED_BLOCK = 16  # seeds per fold step of Moments; chunk sizes that are multiples of it give identical bits
+# Seeds per fold step of Moments and SquareSums; chunk sizes that are multiples of it give identical bits. D46: 32,
+# not 16, so that a batch of up to 32 seeds (the paper profile's 30) is one block: its bands are then numpy's
+# one-pass sums over the whole batch, bit for bit what E1/E2 computed before they streamed.
+SEED_BLOCK = 32
 
 
 def _seeds_first(x, what: str) -> np.ndarray:
@@ -115,6 +121,46 @@ def _block_moments(x: np.ndarray):
     mean = np.divide(np.where(finite, x, 0.0).sum(axis=0), n, out=np.zeros(n.shape), where=n > 0)
     dev = np.where(finite, x - mean, 0.0)
     return n, mean, (dev * dev).sum(axis=0)
+
+
+@dataclass(frozen=True)
+class SquareSums:
+    """Per element: the number of finite values over seeds and the sum of their squares (NaN skipped).
+
+    Blocks of SEED_BLOCK seeds are reduced with numpy (``np.nansum(x**2)``, as ``bands.rms_band``) and folded by
+    addition in seed order, so the result does not depend on where chunks were cut (module docstring).
+    """
+
+    count: np.ndarray  # int64, the element shape
+    total: np.ndarray  # float, the element shape
+    blocks: tuple = ()  # (count, total) of the blocks still to fold, in seed order
+
+    @classmethod
+    def of(cls, x) -> "SquareSums":
+        x = _seeds_first(x, "SquareSums input shape").astype(float, copy=False)
+        shape = x.shape[1:]
+        with np.errstate(over="ignore"):  # a diverging run's huge error squares to inf, as in rms_band
+            blocks = tuple((np.isfinite(b).sum(axis=0), np.nansum(b**2, axis=0))
+                           for b in (x[a : a + SEED_BLOCK] for a in range(0, x.shape[0], SEED_BLOCK)))
+        return cls(np.zeros(shape, dtype=np.int64), np.zeros(shape), blocks)
+
+    def merge(self, other: "SquareSums") -> "SquareSums":
+        _same_shape(self.count, other.count, "SquareSums shape")
+        count, total = self._folded()
+        for n, s in ((other.count, other.total), *other.blocks):
+            count, total = count + n, total + s
+        return SquareSums(count, total)
+
+    def _folded(self) -> tuple:
+        count, total = self.count, self.total
+        for n, s in self.blocks:
+            count, total = count + n, total + s
+        return count, total
+
+    @property
+    def sums(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(count, sum of squares)`` with every block folded."""
+        return self._folded()
 
 
 @dataclass(frozen=True)

@@ -90,23 +90,28 @@ def fmt(v: float) -> str:
 STATE_UNITS = {"theta1": ("θ1", "rad"), "theta2": ("θ2", "rad"), "dtheta1": ("θ̇1", "rad/s"), "dtheta2": ("θ̇2", "rad/s")}
 
 
-def rmse_table(name: str, title: str, t, x_true, estimates: dict, windows: dict, *, baseline: str, candidate: str,
-               notes: str = "", diverged: dict | None = None) -> tuple[Table, dict]:
+def rmse_values(x_true, estimates: dict, windows: dict) -> dict:
+    """``{window: {filter: (B, 4) per-state RMSE}}`` of each estimate (B, N, 4) over each window (D24)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        return {w: {f: rmse(est - x_true, mask) for f, est in estimates.items()} for w, mask in windows.items()}
+
+
+def rmse_table(name: str, title: str, values: dict, *, baseline: str, candidate: str, notes: str = "",
+               diverged: dict | None = None) -> tuple[Table, dict]:
     """Long table of per-state RMSE per window and filter: seed 0, mean, std over the runs that did not diverge,
     their count, the diverged runs, and on the candidate's rows the paired comparison with the baseline.
 
-    ``estimates``: filter name -> states (B, N, 4); ``windows``: label -> mask (N,); ``diverged``: filter name ->
-    (B,) divergence times (inf: did not). Returns the table and ``{(window, state): paired_lower(baseline, candidate)}``.
+    ``values``: window label -> filter name -> (B, 4) per-seed RMSE (:func:`rmse_values`, or the same numbers
+    streamed over seed chunks); ``diverged``: filter name -> (B,) divergence times (inf: did not). Returns the
+    table and ``{(window, state): paired_lower(baseline, candidate)}``.
     """
     rows, comparisons = [], {}
     diverged = diverged or {}
-    for wlabel, mask in windows.items():
-        with np.errstate(invalid="ignore", over="ignore"):
-            values = {f: rmse(est - x_true, mask) for f, est in estimates.items()}  # (B, 4)
+    for wlabel, per_filter in values.items():
         for j, s in enumerate(STATES):
-            cmp = paired_lower(values[baseline][:, j], values[candidate][:, j])
-            comparisons[(wlabel, s)] = {**cmp, "a": values[baseline][:, j], "b": values[candidate][:, j]}
-            for f, v in values.items():
+            cmp = paired_lower(per_filter[baseline][:, j], per_filter[candidate][:, j])
+            comparisons[(wlabel, s)] = {**cmp, "a": per_filter[baseline][:, j], "b": per_filter[candidate][:, j]}
+            for f, v in per_filter.items():
                 row = {"window": wlabel, "state": STATE_UNITS[s][0], "unit": STATE_UNITS[s][1], "filter": f,
                        **{("RMSE " + k if k in ("seed0", "mean", "std") else k): x
                           for k, x in summarise(v[:, j], diverged.get(f)).items()}}

@@ -289,17 +289,24 @@ def rmse_claims(prefix: str, table_name: str, comparisons: dict, windows) -> lis
     return claims
 
 
-def noise_table(res, name: str, true_q: float, true_r: float) -> Table:
-    rq = res.q_hat_diag[:, -1]
-    rr_ = res.r_hat_diag[:, -1]
+def noise_metrics(res) -> dict[str, np.ndarray]:
+    """Per run (first axis) what :func:`noise_table` summarises: the final Q̂ and R̂ diagonals and the share of
+    updates where the Eq. 15 guard replaced the Algorithm 2 update (R̂, Q̂)."""
     N = res.guard_r.shape[1] - 1
+    return {"q_end": res.q_hat_diag[:, -1], "r_end": res.r_hat_diag[:, -1], "guard_r": res.guard_r.sum(axis=1) / N,
+            "guard_q": res.guard_q.sum(axis=1) / N}
+
+
+def noise_table(noise: dict, name: str, true_q: float, true_r: float) -> Table:
+    """The A-EKF's final noise estimates and guard use over the runs; ``noise``: :func:`noise_metrics` (per run)."""
+    rq, rr_ = noise["q_end"], noise["r_end"]
     rows = []
     for j, s in enumerate(("θ1", "θ2", "θ̇1", "θ̇2")):
         rows.append({"quantity": f"Q̂[{s},{s}] at the end", "true": true_q if j >= 2 else 0.0, **summarise(rq[:, j])})
     for j in range(2):
         rows.append({"quantity": f"R̂[y{j+1},y{j+1}] at the end", "true": true_r, **summarise(rr_[:, j])})
-    for label, g in (("Eq. 15 guard share, R̂ updates", res.guard_r), ("Eq. 15 guard share, Q̂ updates", res.guard_q)):
-        rows.append({"quantity": label, "true": np.nan, **summarise(g.sum(axis=1) / N)})
+    for label, g in (("Eq. 15 guard share, R̂ updates", noise["guard_r"]), ("Eq. 15 guard share, Q̂ updates", noise["guard_q"])):
+        rows.append({"quantity": label, "true": np.nan, **summarise(g)})
     return Table(f"{name}_noise_estimates", f"{name.upper()}: the A-EKF's final noise estimates and guard use", pd.DataFrame(rows),
                  notes="Q̂ is full-state (SPEC §2); the true process noise acts on the velocities only (D4), so the true Q̂ "
                        "position entries are 0. Guard share = fraction of updates where Eq. 15 replaced the Algorithm 2 update.")
@@ -354,15 +361,13 @@ def log_more_runs(rec, seeds, log_seeds: int, log_one) -> None:
         log_one(rec.under(prefix), k)
 
 
-def log_error_bands(rec, t, x_true, results: dict, *, stride: int = 1) -> None:
-    """``bands/<filter>/error/<state>``: the ±RMS band over the runs (`fdd_ftc.bands.rms_band`), the band the
-    error panels of Figs. 4/5 shade (`fdd_ftc.figures.state_estimates`)."""
-    from ..bands import rms_band
-
-    if np.asarray(x_true).shape[0] < 2:
-        return
-    for name, res in results.items():
-        band = rms_band(np.asarray(res.states)[..., :4] - np.asarray(x_true))
+def log_error_bands(rec, t, bands: dict, *, stride: int = 1) -> None:
+    """``bands/<filter>/error/<state>``: each filter's ±RMS band over the runs (``{filter: Band}``,
+    `fdd_ftc.bands.rms_band`, streamed over seed chunks by E1/E2), the band the error panels of Figs. 4/5 shade
+    (`fdd_ftc.figures.state_estimates`); nothing for a single run."""
+    for name, band in bands.items():
+        if band.runs < 2:
+            return
         rec.bands(f"bands/{name}/error", t, band, STATES, method=name, stride=stride)
 
 

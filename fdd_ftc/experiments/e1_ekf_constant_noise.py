@@ -17,7 +17,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from ..estimation.evaluation import (
-    STATE_LABELS, STATES, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
+    STATE_LABELS, STATES, SENSITIVITY_SEEDS, log_estimates, log_true_noise, noise_grid, rmse, rmse_table, run_variants,
     state_sensitivity_table, states_grid, stride_for,
 )
 from ..estimation.filterpy_baseline import run_filterpy_ekf
@@ -27,9 +27,10 @@ from ..recording import Recording
 from ..scenario import Scenario
 from ..figures import state_estimates
 from .common import (
-    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, diverged_at, divergence_text, log_error_bands, log_more_runs,
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, divergence_text, log_error_bands, log_more_runs,
     noise_table, rmse_claims,
 )
+from .filter_monte_carlo import filter_monte_carlo, has_estimator_contenders, with_contender_rmse
 from .registry import ExperimentResult, RunContext, experiment
 from ..contenders.estimators import estimator_runs, log_contenders, rmse_findings, usable, with_status_rows
 
@@ -60,25 +61,39 @@ def filterpy_check(sc: Scenario, sim, ours, t) -> str:
     )
 
 
+def rmse_windows(t: np.ndarray) -> dict[str, np.ndarray]:
+    """Table 5's windows (D24): the whole horizon and after the first 1 s."""
+    return {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
+
+
+def monte_carlo(ctx: RunContext, sc: Scenario, settings: dict, *, keep: int, keep_all: bool = False, **kw):
+    """E1's filters over ``sc.seeds`` in chunks, reduced as they stream (``filter_monte_carlo``)."""
+    return filter_monte_carlo(ctx, sc, FILTERS, settings, rmse_windows, keep=keep, keep_all=keep_all, **kw)
+
+
 @experiment("e1", title="EKF vs A-EKF under constant noise statistics", reproduces="Table 5, Fig. 4")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
-    t = sim.t
-    windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
+    sensitivity = not (ctx.quick or ctx.study)  # the sensitivity table filters the first runs again
+    # the Monte Carlo in chunks; kept whole: the runs the recording, the figure and the checks read (D46)
+    mc = monte_carlo(ctx, sc, settings, keep=max(ctx.log_seeds, SENSITIVITY_SEEDS if sensitivity else 1),
+                     keep_all=has_estimator_contenders(ctx))
+    sim, results, t = mc.sim, mc.results, mc.t
+    windows = rmse_windows(t)
     check = "" if ctx.study else filterpy_check(sc, sim, results["ekf"], t)  # a cross-check, not a claim
-    gone = {f: diverged_at(t, r.x_hat) for f, r in results.items()}
-    # contenders (issue 16): the same recorded runs and assumptions; extra rows, never in the paper's claims
+    gone = mc.diverged
+    # contenders (issue 16): the same recorded runs (every seed kept then) and assumptions; extra rows, never in the
+    # paper's claims
     cruns = estimator_runs(ctx, "e1", sim, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0))
     extra = usable(cruns)
+    values = with_contender_rmse(mc.rmse, sim.x, {n: r.states for n, r in extra.items()}, windows)
     table, comparisons = rmse_table(
         "table5_rmse_constant_noise",
         "Table 5: RMSE of the state estimates under constant noise statistics (EKF vs A-EKF)",
-        t, sim.x, {**{f: r.states for f, r in results.items()}, **{n: r.states for n, r in extra.items()}}, windows,
-        baseline="ekf", candidate="a_ekf",
+        values, baseline="ekf", candidate="a_ekf",
         notes=(f"True Q = {TRUE_Q:g} I2 (velocities), R = {TRUE_R:g} I2 per sample; assumed Q̂0 = {ASSUMED:g} I4, "
                f"R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; horizon {sc.horizon:g} s, Te = {sc.Te:g} s, "
                f"{len(seeds)} seeds (seed0 = seed {seeds[0]}). Computed-torque tracking on the true state (D23); "
@@ -91,8 +106,8 @@ def run(ctx: RunContext) -> ExperimentResult:
     findings = rmse_findings("e1", {w: c.id for w, c in zip(windows, claims)}, t, sim.x, windows,
                              {f: r.states for f, r in results.items()}, cruns)
 
-    tables = [table, noise_table(results["a_ekf"], "e1", TRUE_Q, TRUE_R)]
-    if not (ctx.quick or ctx.study):  # sensitivity to the reading of Algorithm 2 / Eq. 15, and the EKF with the true noise
+    tables = [table, noise_table(mc.noise["a_ekf"], "e1", TRUE_Q, TRUE_R)]
+    if sensitivity:  # sensitivity to the reading of Algorithm 2 / Eq. 15, and the EKF with the true noise
         oracle = {"ekf with the true noise (Q̂ = diag(1e-12, 1e-12, q, q), R̂ = R), reference": (
             "ekf", dict(Q0=[1e-12, 1e-12, TRUE_Q, TRUE_Q], R0=TRUE_R))}
         variants = run_variants(sim, a_ekf_variants(oracle), Te=sc.Te)
@@ -105,10 +120,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_contenders(rec, t, sim.x, cruns, stride=stride)
         log_true_noise(rec, t, sc.noise, stride=stride)
-        log_error_bands(rec, t, sim.x, results, stride=stride)
+        log_error_bands(rec, t, mc.bands, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
                                                                   log_contenders(view, t, sim.x, cruns, run=k, stride=stride)))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS + tuple(extra)), bands_grid(FILTERS), noise_grid("a_ekf")),
                                     collapse_panels=True))
-    figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, {**results, **extra})}
+    figures = {} if ctx.study else {"e1_fig4_states": state_estimates(sim, {**results, **extra}, bands=mc.bands)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

@@ -28,7 +28,7 @@ import rerun.blueprint as rrb
 
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..estimation.evaluation import (
-    STATE_UNITS, STATES, log_estimates, log_true_noise, noise_grid, filter_runs, rmse, rmse_table, run_variants,
+    SENSITIVITY_SEEDS, STATE_UNITS, STATES, log_estimates, log_true_noise, noise_grid, rmse_table, run_variants,
     state_sensitivity_table, states_grid, stride_for,
 )
 from ..paper_scenarios import ASSUMED_COVARIANCE
@@ -37,9 +37,10 @@ from ..reports import Table, summarise
 from ..scenario import NoiseSchedule, NoiseSegment, Scenario
 from ..figures import state_estimates
 from .common import (
-    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, diverged_at, divergence_text, log_error_bands, log_more_runs,
+    EKF_SCALE_NOTE, SENSITIVITY_NOTES, a_ekf_variants, bands_grid, divergence_text, log_error_bands, log_more_runs,
     noise_table, rmse_claims,
 )
+from .filter_monte_carlo import filter_monte_carlo, has_estimator_contenders, with_contender_rmse
 from .registry import ExperimentResult, RunContext, experiment
 from ..contenders.estimators import estimator_runs, log_contenders, rmse_findings, usable, with_status_rows
 
@@ -73,15 +74,15 @@ def phase_windows(t: np.ndarray) -> dict[str, np.ndarray]:
     return w
 
 
-def phase_table(t, x_true, estimates: dict, diverged: dict) -> tuple[Table, dict]:
-    """Error RMS and normalised error RMS (error RMS / RMS of the true state) per noise phase (long table)."""
+def phase_table(values: dict, signal: dict, diverged: dict) -> tuple[Table, dict]:
+    """Error RMS and normalised error RMS (error RMS / RMS of the true state) per noise phase (long table).
+
+    ``values``: phase window -> filter -> (B, 4) per-seed RMSE; ``signal``: phase window -> (B, 4) RMS of the true
+    state over the window (both as ``filter_monte_carlo`` streams them)."""
     rows, nrmse = [], {}
-    for wlabel, mask in phase_windows(t).items():
-        signal = np.sqrt(np.mean(x_true[:, mask] ** 2, axis=1))  # (B, 4)
-        for f, est in estimates.items():
-            with np.errstate(invalid="ignore", over="ignore"):
-                r = rmse(est - x_true, mask)
-            nr = r / signal
+    for wlabel, per_filter in values.items():
+        for f, r in per_filter.items():
+            nr = r / signal[wlabel]
             nrmse[(wlabel, f)] = {"rmse": r.mean(axis=0), "nrmse": nr.mean(axis=0)}
             for j, s in enumerate(STATES):
                 summary = summarise(r[:, j], diverged[f])
@@ -117,25 +118,39 @@ def phase_claims(nrmse: dict) -> list[Claim]:
     ]
 
 
+def rmse_windows(t: np.ndarray) -> dict[str, np.ndarray]:
+    """Table 6's windows (D24) and the noise phases, the windows E2's Monte Carlo reduces its RMSE over."""
+    return {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0, **phase_windows(t)}
+
+
+def monte_carlo(ctx: RunContext, sc: Scenario, settings: dict, *, keep: int, keep_all: bool = False, **kw):
+    """E2's filters over ``sc.seeds`` in chunks, reduced as they stream (``filter_monte_carlo``)."""
+    return filter_monte_carlo(ctx, sc, FILTERS, settings, rmse_windows, keep=keep, keep_all=keep_all, **kw)
+
+
 @experiment("e2", title="EKF vs A-EKF under time-varying noise statistics", reproduces="Table 6, Fig. 5")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
-    t = sim.t
-    # contenders (issue 16): the same recorded runs and assumptions; extra rows, never in the paper's claims
+    sensitivity = not (ctx.quick or ctx.study)  # the sensitivity table filters the first runs again
+    # the Monte Carlo in chunks; kept whole: the runs the recording, the figure and the checks read (D46)
+    mc = monte_carlo(ctx, sc, settings, keep=max(ctx.log_seeds, SENSITIVITY_SEEDS if sensitivity else 1),
+                     keep_all=has_estimator_contenders(ctx))
+    sim, results, t = mc.sim, mc.results, mc.t
+    # contenders (issue 16): the same recorded runs (every seed kept then) and assumptions; extra rows, never in the
+    # paper's claims
     cruns = estimator_runs(ctx, "e2", sim, sc, Q0=settings["Q0"], R0=settings["R0"], P0=settings.get("P0", 1.0))
     extra = usable(cruns)
     paper = {f: r.states for f, r in results.items()}
-    estimates = {**paper, **{n: r.states for n, r in extra.items()}}
+    theirs = {n: r.states for n, r in extra.items()}
     windows = {"whole horizon": np.ones_like(t, dtype=bool), "after 1 s (D24)": t >= 1.0}
-    gone = {**{f: diverged_at(t, r.x_hat) for f, r in results.items()}, **{n: r.diverged_at for n, r in extra.items()}}
+    gone = {**mc.diverged, **{n: r.diverged_at for n, r in extra.items()}}
     table6, comparisons = rmse_table(
         "table6_rmse_varying_noise",
         "Table 6: RMSE of the state estimates under time-varying noise statistics (EKF vs A-EKF)",
-        t, sim.x, estimates, windows, baseline="ekf", candidate="a_ekf",
+        with_contender_rmse({w: mc.rmse[w] for w in windows}, sim.x, theirs, windows), baseline="ekf", candidate="a_ekf",
         notes=(f"True Q = R = {LOW:g} I2 for t < {CHANGE_ON:g} s, {HIGH:g} I2 for {CHANGE_ON:g} <= t < {CHANGE_OFF:g} s, "
                f"{LOW:g} I2 after (D4); assumed Q̂0 = {ASSUMED:g} I4, R̂0 = {ASSUMED:g} I2; x̂0 = 0, P0 = I; b = 0.999; "
                f"horizon {sc.horizon:g} s, {len(seeds)} seeds (seed0 = seed {seeds[0]})." + EKF_SCALE_NOTE
@@ -143,15 +158,16 @@ def run(ctx: RunContext) -> ExperimentResult:
         diverged=gone,
     )
     table6 = with_status_rows(table6, cruns)
-    phases, nrmse = phase_table(t, sim.x, estimates, gone)
+    phase = phase_windows(t)
+    phases, nrmse = phase_table(with_contender_rmse({w: mc.rmse[w] for w in phase}, sim.x, theirs, phase), mc.signal, gone)
     phases = with_status_rows(phases, cruns)
     claims = rmse_claims("e2", "Table 6", comparisons, windows) + phase_claims(nrmse)
     findings = rmse_findings("e2", {w: c.id for w, c in zip(windows, claims)}, t, sim.x, windows, paper, cruns)
-    findings += rmse_findings("e2", {w: "e2-ekf-diverges-a-ekf-tracks" for w in phase_windows(t)}, t, sim.x,
-                              phase_windows(t), paper, {n: r for n, r in cruns.items() if r.ok})
+    findings += rmse_findings("e2", {w: "e2-ekf-diverges-a-ekf-tracks" for w in phase}, t, sim.x,
+                              phase, paper, {n: r for n, r in cruns.items() if r.ok})
 
-    tables = [table6, phases, noise_table(results["a_ekf"], "e2", np.nan, np.nan)]
-    if not (ctx.quick or ctx.study):
+    tables = [table6, phases, noise_table(mc.noise["a_ekf"], "e2", np.nan, np.nan)]
+    if sensitivity:
         variants = run_variants(sim, a_ekf_variants(), Te=sc.Te)
         tables.append(state_sensitivity_table("e2_a_ekf_sensitivity", "E2: A-EKF variants on the same runs (sensitivity study)",
                                               sim, variants, notes=SENSITIVITY_NOTES.format(runs=len(next(iter(variants.values())).x_hat))))
@@ -165,12 +181,12 @@ def run(ctx: RunContext) -> ExperimentResult:
         changes = [c for c in (CHANGE_ON, CHANGE_OFF) if c <= t[-1]]
         rec.text_events("events", changes, [f"true noise Q = R -> {HIGH:g} I2", f"true noise Q = R -> {LOW:g} I2"][: len(changes)],
                         level="WARN")
-        log_error_bands(rec, t, sim.x, results, stride=stride)
+        log_error_bands(rec, t, mc.bands, stride=stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
                                                                   log_contenders(view, t, sim.x, cruns, run=k, stride=stride)))
         rec.blueprint(rrb.Blueprint(rrb.Tabs(states_grid(FILTERS + tuple(extra), name="states and errors (Fig. 5 layout)"), bands_grid(FILTERS),
                                              noise_grid("a_ekf")),
                                     collapse_panels=True))
     high = [(CHANGE_ON, min(CHANGE_OFF, t[-1]), f"true Q = R = {HIGH:g} I2")] if CHANGE_ON < t[-1] else []
-    figures = {} if ctx.study else {"e2_fig5_states": state_estimates(sim, {**results, **extra}, shaded=high)}
+    figures = {} if ctx.study else {"e2_fig5_states": state_estimates(sim, {**results, **extra}, shaded=high, bands=mc.bands)}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

@@ -38,12 +38,14 @@ def _estimates(sim, filters: dict) -> dict[str, np.ndarray]:
     return out
 
 
-def state_estimates(sim, filters: dict, *, run: int = 0, shaded=(), fit_after: float = 1.0, title: str | None = None):
+def state_estimates(sim, filters: dict, *, run: int = 0, shaded=(), fit_after: float = 1.0, title: str | None = None,
+                    bands: dict | None = None):
     """Fig. 4 / Fig. 5 from a ``SimResult`` (truth ``x``, time ``t``) and ``{filter name: FilterResult}``.
 
     ``shaded``: ``[(t0, t1, label), ...]`` intervals to shade (Fig. 5: the high-noise phase); ``run``: the run
-    drawn as lines; the bands use every run. Returns a ``matplotlib.figure.Figure`` (save it with
-    :func:`fdd_ftc.figures.save_figure`).
+    drawn as lines; the bands use every run, or are given: ``bands`` ``{filter: Band}`` (`fdd_ftc.bands.rms_band`
+    over all the Monte Carlo runs, when ``sim`` holds only the runs kept whole, as E1/E2 stream their seeds).
+    Returns a ``matplotlib.figure.Figure`` (save it with :func:`fdd_ftc.figures.save_figure`).
     """
     est = _estimates(sim, filters)
     t = np.asarray(sim.t, dtype=float)
@@ -53,7 +55,8 @@ def state_estimates(sim, filters: dict, *, run: int = 0, shaded=(), fit_after: f
         raise ConfigError("run", run, f"must be in 0..{B - 1}")
     seed = sim.seeds[run] if getattr(sim, "seeds", None) else run
     errors = {f: e - x for f, e in est.items()}
-    bands = {f: rms_band(err) for f, err in errors.items()}
+    bands = {f: (bands or {}).get(f) or rms_band(err) for f, err in errors.items()}
+    B = max(b.runs for b in bands.values())  # the runs the bands are over (every filter reads the same runs)
     fit = t >= fit_after if np.any(t >= fit_after) else np.ones_like(t, dtype=bool)
     names = ", ".join(style.label(f) for f in est)
     caption = title or (
