@@ -30,7 +30,7 @@ import pandas as pd
 import rerun.blueprint as rrb
 
 from ..estimation.decision import PAPER_THRESHOLDS, threshold_flags
-from ..estimation.evaluation import filter_runs, fmt, log_estimates, run_variants, stride_for
+from ..estimation.evaluation import SENSITIVITY_SEEDS, fmt, log_estimates, run_variants, stride_for
 from ..estimation.fdd_metrics import (
     DEFAULT_SETTLE, DEFAULT_STARTUP, event_metrics, events_from_scenario, false_alarm_time, healthy_mask, rho_rmse_steady,
     steady_mask,
@@ -44,6 +44,7 @@ from ..claims import REPRODUCED, AllOf, Claim, Compare, Measurement, Not, judge
 from ..reports import Table
 from ..scenario import Scenario
 from .common import calibrated_thresholds, log_more_runs, usable_thresholds
+from .filter_monte_carlo import filter_monte_carlo, has_estimator_contenders
 from .registry import ExperimentResult, RunContext, experiment
 from ..estimation.roc import roc_figure
 from .roc_report import roc_claims, roc_results, roc_table
@@ -242,13 +243,13 @@ def log_fdd(rec, t, sim, results, all_metrics, events, stride) -> None:
     rec.text_events("events", [times[i] for i in order], [texts[i] for i in order], level="WARN")
 
 
-def log_fdd_events(rec, t, results, all_metrics, events, stride: int = 1) -> None:
+def log_fdd_events(rec, t, results, rho_hats, all_metrics, events, stride: int = 1) -> None:
     """Seed 0's flag changes (paper thresholds) as markers on the ρ̂ curves and text, the fault onsets as
     markers on the true ρ (`fdd_ftc.recording.Recording.flag_events` / ``fault_markers``), and each filter's
-    ρ̂ mean ± std over the runs (``bands/<filter>/rho<i>``, the band Fig. 6 shades)."""
+    ρ̂ mean ± std over the runs (``bands/<filter>/rho<i>``, the band Fig. 6 shades; ``rho_hats``: every run's ρ̂)."""
     for f, res in results.items():
-        if res.rho_hat.shape[0] > 1:
-            rec.bands(f"bands/{f}", t, mean_std_band(res.rho_hat), ("rho1", "rho2"), method=f, stride=stride)
+        if rho_hats[f].shape[0] > 1:
+            rec.bands(f"bands/{f}", t, mean_std_band(rho_hats[f]), ("rho1", "rho2"), method=f, stride=stride)
         rec.flag_events(f"fdd/{f}", t, all_metrics[(f, "paper")]["flags"][0], method=f, values=res.rho_hat[0],
                         events="events/flags")
     rec.fault_markers("fdd/true", [e for e in events if e.onset <= t[-1]])
@@ -319,14 +320,28 @@ def contender_findings(cruns, all_metrics, rocs, crocs, events, Te: float) -> li
     return out
 
 
+def no_windows(t: np.ndarray) -> dict:
+    """E3 reduces no state RMSE (its metrics read ρ̂)."""
+    return {}
+
+
+def monte_carlo(ctx: RunContext, sc: Scenario, settings: dict, *, keep: int, keep_all: bool = False, **kw):
+    """E3's filters over ``sc.seeds`` in chunks; every seed's ρ̂ comes back (``filter_monte_carlo``)."""
+    return filter_monte_carlo(ctx, sc, FILTERS, settings, no_windows, keep=keep, keep_all=keep_all, rho_hat=True, **kw)
+
+
 @experiment("e3", title="fault diagnosis: AEKF vs A-AEKF", reproduces="Table 7, Fig. 6")
 def run(ctx: RunContext) -> ExperimentResult:
     prof = PROFILES[ctx.profile]
     seeds = ctx.seed_list(prof["seeds"])
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, "params": sc.arm, **ctx.reading.overrides("filter")}
-    sim, results = filter_runs(sc, FILTERS, progress=ctx.progress, cache=ctx.records, **settings)
-    t = sim.t
+    sensitivity = not (ctx.quick or ctx.study)  # the sensitivity table filters the first runs again
+    # the Monte Carlo in chunks; kept whole: the runs the recording and the sensitivity table read; kept for every
+    # seed: each filter's ρ̂, the pooled scores of the ROC (D46)
+    mc = monte_carlo(ctx, sc, settings, keep=max(ctx.log_seeds, SENSITIVITY_SEEDS if sensitivity else 1),
+                     keep_all=has_estimator_contenders(ctx))
+    sim, results, t, rho_hats = mc.sim, mc.results, mc.t, mc.rho_hat
 
     calibrations = calibrated_thresholds(ctx, sc, FILTERS, **settings)  # D12, on fault-free runs
     # contenders (issue 16): the same recorded runs and assumptions (augmented model); judged at the paper thresholds
@@ -335,16 +350,16 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     events = events_from_scenario(sc)
     all_metrics = {}
-    for f, res in results.items():
-        all_metrics[(f, "paper")] = evaluate(t, res.rho_hat, sim.rho, PAPER_THRESHOLDS, events)
+    for f, rho_hat in rho_hats.items():
+        all_metrics[(f, "paper")] = evaluate(t, rho_hat, sim.rho, PAPER_THRESHOLDS, events)
         th = calibrations[f].thresholds
-        m = evaluate(t, res.rho_hat, sim.rho, usable_thresholds(th), events)
+        m = evaluate(t, rho_hat, sim.rho, usable_thresholds(th), events)
         m["thresholds"] = th
         all_metrics[(f, "calibrated")] = m
 
     claims = e3_claims(all_metrics, calibrations, events, ctx.reading.settings("thresholds")["thresholds"])
     # threshold-free diagnosis (issue 18): ROC/AUC and the decision at equal false-alarm rate, same runs
-    rocs = roc_results(t, {f: res.rho_hat for f, res in results.items()}, sim.rho, events, seed=ctx.base_seed,
+    rocs = roc_results(t, rho_hats, sim.rho, events, seed=ctx.base_seed,
                        fixed={f: {"paper Th": PAPER_THRESHOLDS, "calibrated Th": calibrations[f].thresholds} for f in results})
     claims += roc_claims("e3", rocs, events, Te=sc.Te)
     for n, r in faulty.items():  # after the paper's claims: a contender's rows come last in every table
@@ -359,7 +374,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         log_estimates(rec, t, sim.x, sim.y, results, stride=stride)
         log_contenders(rec, t, sim.x, cruns, stride=stride)
         log_fdd(rec, t, sim, results, all_metrics, events, stride)
-        log_fdd_events(rec, t, results, all_metrics, events, stride)
+        log_fdd_events(rec, t, results, rho_hats, all_metrics, events, stride)
         log_more_runs(rec, seeds, ctx.log_seeds, lambda view, k: (
             log_estimates(view, t, sim.x, sim.y, results, run=k, stride=stride),
             [view.series(f"fdd/{f}", t[::stride], r.rho_hat[k, ::stride], ("rho1", "rho2")) for f, r in results.items()]))
@@ -368,10 +383,10 @@ def run(ctx: RunContext) -> ExperimentResult:
               roc_table("e3_fdd_roc", "E3: fault diagnosis without a chosen threshold (ROC of |ρ̂i|, AEKF vs A-AEKF)",
                         {**rocs, **crocs}, events)]
     tables[1:] = [with_status_rows(tb, cruns, col) for tb, col in zip(tables[1:], ("filter", "filter", "estimator"))]
-    if not (ctx.quick or ctx.study):
+    if sensitivity:
         tables.append(sensitivity_table(t, sim, events))
     figures = {} if ctx.study else {"e3_fig6_fault_estimates": fault_estimates(
-        t, sim.rho, {**{f: r.rho_hat for f, r in results.items()}, **{n: r.rho_hat for n, r in faulty.items()}}, PAPER_THRESHOLDS,
+        t, sim.rho, {**rho_hats, **{n: r.rho_hat for n, r in faulty.items()}}, PAPER_THRESHOLDS,
         {f: all_metrics[(f, "paper")]["flags"] for f in [*results, *faulty]}, seed=seeds[0]),
         "e3_fdd_roc": roc_figure({**rocs, **crocs})}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures, contenders=findings)

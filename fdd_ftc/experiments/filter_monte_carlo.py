@@ -54,16 +54,19 @@ class FilterMonteCarlo:
     diverged: dict  # filter -> (B,) divergence time, inf if never
     noise: dict  # filter -> common.noise_metrics (per seed)
     bands: dict  # filter -> bands.Band, ±RMS error over all seeds
+    rho_hat: dict  # filter -> (B, N, 2) every seed's fault estimate (asked for with rho_hat=True; E3's ROC), else {}
     sim: object  # SimResult of the kept seeds (the first ones, in seed order)
     results: dict  # filter -> FilterResult of the kept seeds
     chunk_size: int
     chunks: int
 
 
-def filter_chunk(chunk, *, scenario, filters, settings: dict, windows, progress: bool = False, cache=None):
+def filter_chunk(chunk, *, scenario, filters, settings: dict, windows, rho_hat: bool = False, progress: bool = False,
+                 cache=None):
     """One chunk of ``scenario``'s seeds: ``(metrics, kept)`` for ``fdd_ftc.montecarlo`` (module docstring).
 
-    ``windows``: a module-level function ``t -> {label: mask}`` (the RMSE windows).
+    ``windows``: a module-level function ``t -> {label: mask}`` (the RMSE windows); ``rho_hat``: return every
+    seed's ρ̂ of each (augmented) filter too.
     """
     sim, results = filter_runs(scenario.with_(seeds=chunk.seeds), filters, progress=progress, cache=cache, **settings)
     wins = windows(sim.t)
@@ -75,6 +78,8 @@ def filter_chunk(chunk, *, scenario, filters, settings: dict, windows, progress:
         metrics[("diverged", f)] = diverged_at(sim.t, r.x_hat)
         metrics.update({("noise", k, f): v for k, v in noise_metrics(r).items()})
         metrics[("err_sq", f)] = SquareSums.of(np.asarray(r.states)[..., :4] - np.asarray(sim.x))
+        if rho_hat:
+            metrics[("rho_hat", f)] = r.rho_hat.copy()  # a copy: the view would hold the whole packed x_hat
     kept = {seed: (copy.deepcopy(sim.run(i)), {f: _run_of(r, i) for f, r in results.items()})
             for seed, i in zip(chunk.keep, chunk.keep_positions)}  # copies: a view would hold the whole chunk
     return metrics, kept
@@ -97,7 +102,7 @@ def _join(parts: list):
 
 
 def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep: int, keep_all: bool = False,
-                       budget: float | None = None, size: int | None = None) -> FilterMonteCarlo:
+                       rho_hat: bool = False, budget: float | None = None, size: int | None = None) -> FilterMonteCarlo:
     """E1/E2's Monte Carlo over ``scenario.seeds`` in chunks on the active backend (module docstring).
 
     ``keep``: how many of the first seeds come back whole; ``keep_all``: every seed (an estimator contender reads
@@ -107,7 +112,7 @@ def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep:
     seeds = tuple(scenario.seeds)
     kept_seeds = seeds if keep_all else seeds[: max(1, keep)]
     fn = partial(filter_chunk, scenario=scenario, filters=tuple(filters), settings=dict(settings), windows=windows,
-                 progress=ctx.progress, cache=ctx.records)
+                 rho_hat=rho_hat, progress=ctx.progress, cache=ctx.records)
     extra = {} if budget is None else {"budget": budget}
     mc = monte_carlo(fn, seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * samples(scenario.horizon, scenario.Te)),
                      keep=kept_seeds, jobs=ctx.jobs, size=size, in_process=ctx.study, **extra)
@@ -126,6 +131,7 @@ def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep:
         diverged={f: m[("diverged", f)] for f in filters},
         noise={f: {k[1]: m[k] for k in m if k[0] == "noise" and k[2] == f} for f in filters},
         bands={f: rms_band_of_sums(*mc.reduced[("err_sq", f)].sums, len(seeds)) for f in filters},
+        rho_hat={f: m[("rho_hat", f)] for f in filters if ("rho_hat", f) in m},
         sim=sim, results=results, chunk_size=mc.chunk_size, chunks=mc.chunks,
     )
 
