@@ -34,6 +34,12 @@ def markdown(path: Path) -> str:
             met = "yes" if r["bytes_per_run_step"] <= t["bytes_max"] else "**no**"
             lines.append(f"| {t.get('what', key)} | {r['bytes_per_run_step']:.0f} B | – | – | <= {t['bytes_max']:g} B | {met} |")
             continue
+        if "peak_rss_bytes" in r:  # bounded memory (bench_memory.py): the peak RSS and its growth with the seeds
+            met = "yes" if r["peak_rss_bytes"] <= t["peak_max"] and r["growth"] <= t["growth_max"] else "**no**"
+            lines.append(f"| {t.get('what', key)} | {r['peak_rss_bytes'] / 2**20:.0f} MiB at {r['seeds']} seeds, "
+                         f"{r['peak_rss_bytes_few'] / 2**20:.0f} MiB at {r['seeds_few']} | – | – | <= {t['peak_max'] / 2**30:g} GiB, "
+                         f"growth <= {100 * t['growth_max']:g} % | {met} |")
+            continue
         if "ratio_min" in t:
             target, met = f"ratio >= {t['ratio_min']:g}", r["ratio"] >= t["ratio_min"]
         elif "ours_us_max" in t:

@@ -172,6 +172,8 @@ def _unpack(chunk: Chunk, out) -> tuple[dict, dict]:
         if hasattr(value, "merge"):
             continue
         value = np.asarray(value)
+        if value.base is not None:  # a view (e.g. the last sample of a run array) would keep the chunk's runs alive
+            value = value.copy()
         if value.ndim < 1 or value.shape[0] != len(chunk.seeds):
             raise ConfigError(f"metrics[{name!r}] shape", value.shape,
                               f"must have a first axis of {len(chunk.seeds)} (the chunk's seeds), or be a streaming reduction")
