@@ -84,8 +84,9 @@ def event_metrics(t, flags, rho_hat, rho_true, events, *, startup: float = DEFAU
         idx = np.flatnonzero(win)
         f_i = flags[:, idx, i]  # (B, n_win)
         hit = f_i.any(axis=1)
-        first = np.where(hit, f_i.argmax(axis=1), 0)
-        k_det = idx[first] if idx.size else np.zeros(B, dtype=int)
+        # no sample in the window (an onset after the run's end): nothing detected; k_det only has to index
+        # (argmax of an empty window would raise)
+        k_det = idx[np.where(hit, f_i.argmax(axis=1), 0)] if idx.size else np.zeros(B, dtype=int)
         out["detected"][:, e] = hit
         out["delay"][:, e] = np.where(hit, t[k_det] - ev.onset, np.nan)
         # isolation: at detection, no healthy actuator is flagged
