@@ -122,22 +122,24 @@ def test_the_steady_rmse_of_a_single_steady_sample_is_its_error():
     np.testing.assert_array_equal(rmse, [[0.0, 0.25], [0.0, 0.25]])  # no steady sample: 0, not a division by 0
 
 
-def _float32_run():
-    Te, N = 0.01, 700
-    t32 = (np.arange(N) * Te).astype(np.float32)
+def _float32_run(N, k_change):
+    """A float32 recording at 100 Hz: t = 0, 0.01, ..., ρ1 changing at sample ``k_change``, the last sample flagged."""
+    t32 = (np.arange(N) * 0.01).astype(np.float32)
     rho = np.zeros((N, 2), dtype=np.float32)
-    rho[399:, 0] = 0.3  # a change at a sample where float32 and float64 sums of t + settle round apart
+    rho[k_change:, 0] = 0.3
     rng = np.random.default_rng(2)
     rho_hat = (rho[None] + rng.normal(0, 0.02, (2, N, 2))).astype(np.float32)
     flags = np.abs(rho_hat) > 0.03
+    flags[:, -1, 1] = True  # held for the last period: t[-1] + (t[-1] − t[-2]) rounds in float32 for N = 401
     return t32, flags, rho_hat, rho
 
 
-def test_float32_inputs_give_the_metrics_of_the_same_numbers_in_float64():
-    t32, flags, rho_hat32, rho32 = _float32_run()
+@pytest.mark.parametrize("N, k_change", [(700, 399), (401, 150)])  # t + settle, and the last period, round in float32
+def test_float32_inputs_give_the_metrics_of_the_same_numbers_in_float64(N, k_change):
+    t32, flags, rho_hat32, rho32 = _float32_run(N, k_change)
     t, rho_hat, rho = (a.astype(np.float64) for a in (t32, rho_hat32, rho32))
-    events = [FaultEvent(1, 2.995, None, 0.3), FaultEvent(2, 5.005, 6.5, 0.3)]
-    kw = {"startup": 2.0, "settle": 1.0}
+    events = [FaultEvent(1, 0.01 * k_change - 0.005, None, 0.3), FaultEvent(2, 2.005, 3.5, 0.3)]
+    kw = {"startup": 1.0, "settle": 1.0}
     np.testing.assert_array_equal(steady_mask(t32, rho32, **kw), steady_mask(t, rho, **kw))
     np.testing.assert_array_equal(false_alarm_time(t32, flags, rho32, **kw), false_alarm_time(t, flags, rho, **kw))
     np.testing.assert_array_equal(rho_rmse_steady(t32, rho_hat32, rho32, **kw), rho_rmse_steady(t, rho_hat, rho, **kw))
