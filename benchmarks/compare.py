@@ -40,6 +40,11 @@ def markdown(path: Path) -> str:
                          f"{r['peak_rss_bytes_few'] / 2**20:.0f} MiB at {r['seeds_few']} | – | – | <= {t['peak_max'] / 2**30:g} GiB, "
                          f"growth <= {100 * t['growth_max']:g} % | {met} |")
             continue
+        if "seconds_local2" in r:  # a wall time in seconds (bench_scale_e6.py), not µs per unit
+            met = "yes" if r["ratio"] >= t["ratio_min"] else "**no**"
+            lines.append(f"| {t.get('what', key)} | {r['seconds_local2']:.2f} s | {r['seconds_local1']:.2f} s | "
+                         f"{r['ratio']:.3g} | ratio >= {t['ratio_min']:g} | {met} |")
+            continue
         if "ratio_min" in t:
             target, met = f"ratio >= {t['ratio_min']:g}", r["ratio"] >= t["ratio_min"]
         elif "ours_us_max" in t:

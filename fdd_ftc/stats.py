@@ -182,13 +182,19 @@ def critical_difference(k: int, n: int, alpha: float = 0.05) -> float:
 def holm(pvalues) -> np.ndarray:
     """Holm's step-down adjustment of ``m`` p-values (``statsmodels``' ``multipletests(method="holm")``): the
     ``i``-th smallest becomes ``max_{j <= i} min(1, (m - j + 1) p_(j))``, in the input order. Rejecting where
-    the adjusted p is below ``alpha`` controls the family-wise error rate at ``alpha``."""
-    from statsmodels.stats.multitest import multipletests
+    the adjusted p is below ``alpha`` controls the family-wise error rate at ``alpha``.
 
+    statsmodels' operations in its order (bit-identical, tests/test_stats.py), written here because its holm
+    branch runs ``gc.collect()`` on every call: ~0.1 s each with this package's heap, a tenth of E6's report."""
     p = _sample(pvalues, "pvalues")
     if np.any((p < 0.0) | (p > 1.0)):
         raise ConfigError("pvalues", pvalues, "probabilities in [0, 1]")
-    return multipletests(p, method="holm")[1]
+    order = np.argsort(p)
+    adjusted = np.maximum.accumulate(p[order] * np.arange(p.size, 0, -1))
+    adjusted[adjusted > 1.0] = 1.0
+    out = np.empty_like(adjusted)
+    out[order] = adjusted
+    return out
 
 
 def compare_to_control(

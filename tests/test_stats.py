@@ -73,6 +73,14 @@ def test_holm_by_hand():
     assert np.all((adj >= p) & (adj <= 1.0))
 
 
+def test_holm_is_statsmodels_bit_for_bit():
+    from statsmodels.stats.multitest import multipletests
+
+    rng = np.random.default_rng(3)
+    for p in (rng.random(1), rng.random(7), rng.random(40) ** 4, np.repeat(rng.random(5), 3), np.array([0.2, 0.2, 1.0, 0.0])):
+        np.testing.assert_array_equal(stats.holm(p), multipletests(p, method="holm")[1])
+
+
 def test_mann_whitney_is_scipy_and_the_rank_sum_test():
     rng = np.random.default_rng(2)
     x, y = rng.normal(size=30), rng.normal(0.5, size=30)
