@@ -35,7 +35,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-# Seeds per fold step of Moments and SquareSums; chunk sizes that are multiples of it give identical bits. D46: 32,
+# Seeds per fold step of Moments and SquareSums; chunk sizes that are multiples of it give identical bits. D38: 32,
 # not 16, so that a batch of up to 32 seeds (the paper profile's 30) is one block: its bands are then numpy's
 # one-pass sums over the whole batch, bit for bit what E1/E2 computed before they streamed.
 SEED_BLOCK = 32

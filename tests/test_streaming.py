@@ -7,7 +7,7 @@ from fdd_ftc.errors import ConfigError
 from fdd_ftc.streaming import SEED_BLOCK, Counts, Extrema, Histogram, Moments
 
 
-def _data(seeds=80, shape=(7, 3), seed=1):
+def _data(seeds=5 * SEED_BLOCK, shape=(7, 3), seed=1):  # the cuts below reach 4 blocks
     rng = np.random.default_rng(seed)
     x = rng.standard_normal((seeds, *shape)) * 10.0 ** rng.integers(-3, 4, size=shape)  # mixed scales
     x[3, 2, 1] = np.nan  # a diverged sample (skipped and not counted)

@@ -78,7 +78,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     sc = scenario(prof["horizon"], seeds)
     settings = {"Q0": ASSUMED, "R0": ASSUMED, **ctx.reading.overrides("filter")}
     sensitivity = not (ctx.quick or ctx.study)  # the sensitivity table filters the first runs again
-    # the Monte Carlo in chunks; kept whole: the runs the recording, the figure and the checks read (D46)
+    # the Monte Carlo in chunks; kept whole: the runs the recording, the figure and the checks read (D38)
     mc = monte_carlo(ctx, sc, settings, keep=max(ctx.log_seeds, SENSITIVITY_SEEDS if sensitivity else 1),
                      keep_all=has_estimator_contenders(ctx))
     sim, results, t = mc.sim, mc.results, mc.t

@@ -338,7 +338,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     settings = {"Q0": ASSUMED, "R0": ASSUMED, "params": sc.arm, **ctx.reading.overrides("filter")}
     sensitivity = not (ctx.quick or ctx.study)  # the sensitivity table filters the first runs again
     # the Monte Carlo in chunks; kept whole: the runs the recording and the sensitivity table read; kept for every
-    # seed: each filter's ρ̂, the pooled scores of the ROC (D46)
+    # seed: each filter's ρ̂, the pooled scores of the ROC (D38)
     mc = monte_carlo(ctx, sc, settings, keep=max(ctx.log_seeds, SENSITIVITY_SEEDS if sensitivity else 1),
                      keep_all=has_estimator_contenders(ctx))
     sim, results, t, rho_hats = mc.sim, mc.results, mc.t, mc.rho_hat

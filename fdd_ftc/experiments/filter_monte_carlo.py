@@ -13,7 +13,7 @@ Each chunk records its runs (the closed loop of SPEC §5, D23), runs the filters
   ``--log-seeds`` runs, the paper profile's sensitivity runs), as one batch (``FilterMonteCarlo.sim`` and
   ``.results``).
 
-Decision D46: an estimator contender (issue 16) reads every recorded run, so with one every seed is kept whole
+Decision D38: an estimator contender (issue 16) reads every recorded run, so with one every seed is kept whole
 (memory then grows with the seeds, as before); the paper's filters' numbers are the streamed ones either way.
 """
 
@@ -106,7 +106,7 @@ def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep:
     """E1/E2's Monte Carlo over ``scenario.seeds`` in chunks on the active backend (module docstring).
 
     ``keep``: how many of the first seeds come back whole; ``keep_all``: every seed (an estimator contender reads
-    them, D46). The readings study (``ctx.study``) runs its chunks in this process, through its cache of recorded
+    them, D38). The readings study (``ctx.study``) runs its chunks in this process, through its cache of recorded
     runs (``ctx.records``). ``budget``/``size``: as ``montecarlo.monte_carlo`` (results do not depend on them).
     """
     seeds = tuple(scenario.seeds)
@@ -137,7 +137,7 @@ def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep:
 
 
 def has_estimator_contenders(ctx) -> bool:
-    """Will ``contenders.estimators.estimator_runs`` run a contender? Then every run is kept whole (D46)."""
+    """Will ``contenders.estimators.estimator_runs`` run a contender? Then every run is kept whole (D38)."""
     from ..contenders.registry import of_kind
 
     return bool(of_kind(ctx.contenders, "estimator")) and not ctx.study
