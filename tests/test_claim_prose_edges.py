@@ -10,9 +10,9 @@
 
 import pytest
 
-from fdd_ftc.claims import Claim, Compare, Measurement, claim_from_json, claim_to_json, deciding, describe, evaluate, expression
+from fdd_ftc.claims import AllOf, AnyOf, Claim, Compare, Measurement, claim_from_json, claim_to_json, deciding, describe, evaluate, expression
 from fdd_ftc.errors import ConfigError
-from fdd_ftc.readings import AXES, one_at_a_time
+from fdd_ftc.readings import AXES, Reading, one_at_a_time
 
 
 def _m(**values):
@@ -67,3 +67,24 @@ def test_one_at_a_time_of_an_experiment_keeps_the_axes_that_affect_it():
         assert {r.choices[0][0] for r in got} == affecting
         assert got == [r for r in every if r.choices[0][0] in affecting]
     assert one_at_a_time("no_such_experiment") == []
+
+
+@pytest.mark.parametrize("node", [AllOf, AnyOf])
+def test_all_of_and_any_of_hold_their_terms_as_a_tuple_and_refuse_none(node):
+    a, b = Compare("x", "<", 1.0), Compare("y", ">", 0.0)
+    c = node([a, b])  # a list is stored as the tuple it becomes (frozen and hashable)
+    assert c.terms == (a, b) and isinstance(c.terms, tuple)
+    with pytest.raises(ConfigError) as err:
+        node([])
+    assert (err.value.field, err.value.rule) == ("criterion", "needs at least one term")
+    assert f"{node.__name__}()" in str(err.value)
+
+
+def test_reading_parse_splits_at_the_first_equals_sign_and_refuses_an_empty_side():
+    with pytest.raises(ConfigError) as err:
+        Reading.parse("b=0.99=1")  # axis "b", option "0.99=1" (unknown): the axis is found, its option refused
+    assert err.value.field == "reading b"
+    for text in ("b=", "=0.99", "b"):
+        with pytest.raises(ConfigError) as err:
+            Reading.parse(text)
+        assert err.value.field == "--reading"
