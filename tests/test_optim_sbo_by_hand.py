@@ -13,25 +13,7 @@ import pytest
 
 from fdd_ftc.optim.it2fs import IntervalType2FLS
 from fdd_ftc.optim.sbo import SBOSearch, SBOSettings, run_sbo
-
-
-class ScriptedRNG:
-    """Stands in for a numpy Generator: returns the arrays it was given, in order, checking each shape."""
-
-    def __init__(self, *draws):
-        self.draws = [("random" if kind == "u" else "standard_normal", np.asarray(a, dtype=float)) for kind, a in draws]
-
-    def _next(self, kind, shape):
-        assert self.draws, f"unexpected draw {kind}{shape}"
-        want, a = self.draws.pop(0)
-        assert (want, a.shape) == (kind, tuple(shape)), f"drew {kind}{shape}, script has {want}{a.shape}"
-        return a.copy()
-
-    def random(self, shape):
-        return self._next("random", shape)
-
-    def standard_normal(self, shape):
-        return self._next("standard_normal", shape)
+from scripted_rng import ScriptedRNG
 
 
 LOWER, UPPER = np.array([-4.0, -4.0]), np.array([4.0, 4.0])
