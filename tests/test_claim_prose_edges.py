@@ -10,7 +10,8 @@
 
 import pytest
 
-from fdd_ftc.claims import AllOf, AnyOf, Claim, Compare, Measurement, claim_from_json, claim_to_json, deciding, describe, evaluate, expression
+from fdd_ftc.claims import (AllOf, AnyOf, Claim, Compare, Measurement, claim_from_json, claim_to_json, deciding, describe,
+                            evaluate, expression)
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.readings import AXES, Reading, one_at_a_time
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fdd_ftc.errors import ConfigError
-from fdd_ftc.optim.it2fs import CONSEQUENTS, RULE_TABLE, IntervalType2FLS, normalised_magnitude
+from fdd_ftc.optim.it2fs import CONSEQUENTS, RULE_TABLE, IntervalType2FLS, normalised_magnitude, type_reduce_exhaustive
 
 ROWS_OF_TWO = (("S", "S"), ("M", "M", "M"), ("B", "B", "M"))
 
@@ -53,3 +53,34 @@ def test_normalised_magnitude_on_float32_is_computed_in_float64():
     out = normalised_magnitude(v)
     assert out.dtype == np.float64
     np.testing.assert_array_equal(out, normalised_magnitude(v.astype(np.float64)))
+
+
+def test_exhaustive_type_reduction_computes_in_float64_whatever_the_input_dtype():
+    # float32 strengths and consequents (a user's arrays) give the float64 answer of the same values: sums of
+    # float32 weights or a float32 mean of the consequents (the row where no rule fires) would round differently
+    rng = np.random.default_rng(5)
+    f_lo = (rng.random((6, 9)) * 0.5).astype(np.float32)
+    f_up = (f_lo + rng.random((6, 9))).astype(np.float32)
+    f_lo[2], f_up[2] = 0.0, 0.0  # no rule fires: the mean of the consequents
+    y_l = rng.normal(size=9).astype(np.float32)
+    y_r = (y_l + rng.random(9)).astype(np.float32)
+    want = type_reduce_exhaustive(*(a.astype(float) for a in (f_lo, f_up, y_l, y_r)))
+    got = type_reduce_exhaustive(f_lo, f_up, y_l, y_r)
+    for g, w in zip(got, want):
+        assert g.dtype == np.float64
+        np.testing.assert_array_equal(g, w)
+
+
+def test_type_reduction_of_a_row_does_not_depend_on_the_other_rows():
+    # each row's strengths are scaled by its own power of two: a row of subnormal strengths beside a row of
+    # O(1) ones keeps the precision it has alone (scaled by the batch's largest it would stay subnormal and
+    # lose ~3e-13 here); equal to round-off only, 4e-16 measured: numpy's sums take another order on 2 rows
+    rng = np.random.default_rng(7)
+    big = rng.random((1, 9)) + 0.1
+    tiny = (rng.random((1, 9)) + 0.1) * 1e-310
+    y_l = np.sort(rng.normal(size=9))
+    y_r = y_l + rng.random(9)
+    both = type_reduce_exhaustive(np.vstack([big, tiny]), np.vstack([big, tiny]) * 1.5, y_l, y_r)
+    alone = type_reduce_exhaustive(tiny, tiny * 1.5, y_l, y_r)
+    for b, a in zip(both, alone):
+        np.testing.assert_allclose(b[1:], a, rtol=1e-14, atol=0)
