@@ -135,32 +135,81 @@ def monte_carlo(
     process, whatever the backend (the readings study: its chunks read and fill a cache of recorded runs that
     lives here).
     """
-    seeds, keep = _check_seeds(seeds, keep)
+    return monte_carlo_groups({None: fn}, seeds, bytes_per_seed=bytes_per_seed, budget=budget, keep=keep, jobs=jobs,
+                              size=size, in_process=in_process)[None]
+
+
+def monte_carlo_groups(
+    fns: dict,
+    seeds: Sequence[int] | dict,
+    *,
+    bytes_per_seed: float,
+    budget: float = DEFAULT_BUDGET,
+    keep: Sequence[int] | dict = (),
+    jobs: int = 1,
+    size: int | None = None,
+    in_process: bool = False,
+) -> dict:
+    """Several Monte Carlos at once (E4's cases and controllers, E5's variants): ``{key: MonteCarloResult}``.
+
+    Every ``(key, chunk)`` is one task of a single map over the active backend, so the groups' chunks share the
+    workers (a Dask cluster gets them all). ``fns``: ``{key: fn}``, each as :func:`monte_carlo`'s ``fn``;
+    ``seeds``: the seeds of every group, or ``{key: seeds}`` per group (E4's noise-free pair runs one seed);
+    ``keep``: the seeds kept whole in every group, or ``{key: seeds}`` per group (a group not named keeps none).
+    One chunk size for all groups, from the longest: it spreads the seeds over the workers a group gets
+    (``slots / len(fns)``, at least one); the rest is :func:`monte_carlo`'s.
+    """
+    if not isinstance(fns, dict) or not fns:
+        raise ConfigError("fns", fns, "must be a non-empty dict {group: fn}")
+    groups = {k: _check_seeds(seeds[k] if isinstance(seeds, dict) else seeds,
+                              keep.get(k, ()) if isinstance(keep, dict) else keep) for k in fns}
+    longest = max(len(g[0]) for g in groups.values())
     if size is None:
-        size = chunk_size(len(seeds), bytes_per_seed, budget=budget, workers=1 if in_process else slots(jobs))
+        workers = 1 if in_process else -(-slots(jobs) // len(fns))
+        size = chunk_size(longest, bytes_per_seed, budget=budget, workers=workers)
     elif isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
         raise ConfigError("size", size, "must be a positive number of seeds per chunk")
-    size = min(int(size), len(seeds))
-    require_memory(size * bytes_per_seed, "seeds", len(seeds), f"one chunk of {size} seed(s)")
-    chunks = plan(seeds, size, keep)
-    per_seed: dict[str, list] = {}
-    reduced: dict[str, Any] = {}
-    kept: dict[int, Any] = {}
-    names = None
-    outs = map(fn, chunks) if in_process else map_items(fn, chunks, jobs)
-    for chunk, out in zip(chunks, outs):  # results arrive in chunk (= seed) order
+    size = min(int(size), longest)
+    require_memory(size * bytes_per_seed, "seeds", longest, f"one chunk of {size} seed(s)")
+    tasks = [(k, fns[k], chunk) for k, (s, kp) in groups.items() for chunk in plan(s, size, kp)]
+    outs = map(_run_task, tasks) if in_process else map_items(_run_task, tasks, jobs)
+    folds = {k: _Fold() for k in fns}
+    for (key, _, chunk), out in zip(tasks, outs):  # results arrive in task (= group, then seed) order
+        folds[key].add(chunk, out)
+    return {k: MonteCarloResult(groups[k][0], {n: np.concatenate(v) for n, v in f.per_seed.items()}, f.reduced, f.kept,
+                                min(size, len(groups[k][0])), f.chunks) for k, f in folds.items()}
+
+
+def _run_task(task):
+    """One ``(group, fn, chunk)`` task of :func:`monte_carlo_groups`: ``fn(chunk)``."""
+    _, fn, chunk = task
+    return fn(chunk)
+
+
+class _Fold:
+    """One group's chunks folded in seed order: per-seed arrays listed, reductions merged, kept runs collected."""
+
+    def __init__(self):
+        self.per_seed: dict[str, list] = {}
+        self.reduced: dict[str, Any] = {}
+        self.kept: dict[int, Any] = {}
+        self.names = None
+        self.chunks = 0
+
+    def add(self, chunk: Chunk, out) -> None:
         metrics, runs = _unpack(chunk, out)
-        if names is None:
-            names = set(metrics)
-        elif set(metrics) != names:
-            raise ConfigError("metrics", sorted(metrics), f"chunk {chunk.index} must return the same metrics {sorted(names)}")
+        if self.names is None:
+            self.names = set(metrics)
+        elif set(metrics) != self.names:
+            raise ConfigError("metrics", sorted(metrics, key=repr),
+                              f"chunk {chunk.index} must return the same metrics {sorted(self.names, key=repr)}")
         for name, value in metrics.items():
             if hasattr(value, "merge"):
-                reduced[name] = reduced[name].merge(value) if name in reduced else value
+                self.reduced[name] = self.reduced[name].merge(value) if name in self.reduced else value
             else:
-                per_seed.setdefault(name, []).append(value)
-        kept.update(runs)
-    return MonteCarloResult(seeds, {k: np.concatenate(v) for k, v in per_seed.items()}, reduced, kept, size, len(chunks))
+                self.per_seed.setdefault(name, []).append(value)
+        self.kept.update(runs)
+        self.chunks += 1
 
 
 def _unpack(chunk: Chunk, out) -> tuple[dict, dict]:

@@ -133,3 +133,29 @@ def _wrong_rows(chunk):
 def test_a_task_with_wrong_rows_is_refused():
     with pytest.raises(ConfigError, match="first axis"):
         monte_carlo(_wrong_rows, [0, 1, 2], bytes_per_seed=1.0)
+
+
+def _toy(chunk, scale):
+    """A per-seed draw from each seed's own stream, and the kept seeds' whole 'runs'."""
+    draws = np.array([np.random.default_rng(s).normal() * scale for s in chunk.seeds])
+    return {"x": draws, "sq": Moments.of(draws[:, None] ** 2)}, {s: {"run": np.full(3, s * scale)} for s in chunk.keep}
+
+
+def test_groups_are_separate_monte_carlos_in_one_map():
+    """E4/E5's form: each group's result is its own monte_carlo's, with its own seeds and kept runs."""
+    from functools import partial
+
+    from fdd_ftc.montecarlo import monte_carlo_groups
+
+    fns = {"a": partial(_toy, scale=1.0), "b": partial(_toy, scale=2.0)}
+    out = monte_carlo_groups(fns, {"a": [0, 1, 2, 3, 4], "b": [7, 8]}, bytes_per_seed=1.0, size=2, keep={"a": [0, 3]})
+    alone = {"a": monte_carlo(fns["a"], [0, 1, 2, 3, 4], bytes_per_seed=1.0, size=2, keep=[0, 3]),
+             "b": monte_carlo(fns["b"], [7, 8], bytes_per_seed=1.0, size=2)}
+    for k in fns:
+        _same(out[k], alone[k])
+        assert (out[k].seeds, out[k].chunks, out[k].chunk_size) == (alone[k].seeds, alone[k].chunks, alone[k].chunk_size)
+    assert out["a"].chunks == 3 and out["b"].chunks == 1 and out["b"].kept == {}
+    assert np.array_equal(out["b"].metrics["x"], [2.0 * np.random.default_rng(s).normal() for s in (7, 8)])
+    with pytest.raises(ConfigError) as err:
+        monte_carlo_groups(fns, [0, 1], bytes_per_seed=1.0, keep={"b": [5]})
+    assert err.value.field == "keep"
