@@ -161,3 +161,22 @@ def test_events_of_a_scenario_last_as_the_fault_does():
                           Fault(1, 0.4, 4.0, 5.0, kind="ramp")))
     assert events_from_scenario(sc) == [FaultEvent(1, 1.0, None, 0.3), FaultEvent(2, 2.0, 3.0, 0.2),
                                         FaultEvent(1, 4.0, None, 0.4)]  # a ramp holds its magnitude after its end
+
+
+def test_a_runs_size_error_does_not_depend_on_its_batch():
+    """D39: a run alone gives the bits it gives in any batch (E5 simulates and reduces its seeds in chunks), the
+    bits ``mean(axis=1)`` gave a batch of two or more runs before (summed sample after sample)."""
+    rng = np.random.default_rng(7)
+    t = np.arange(4001) * 1e-3
+    rho = np.zeros((t.size, 2))
+    rho[1000:, 0] = 0.7
+    rho_hat = 0.7 + 0.1 * rng.standard_normal((3, t.size, 2))
+    ev = [FaultEvent(1, 1.0, None, 0.7)]
+    flags = np.ones((3, t.size, 2), dtype=bool)
+    batch = event_metrics(t, flags, rho_hat, rho, ev, startup=0.5)["size_error"][:, 0]
+    alone = [event_metrics(t, flags[b : b + 1], rho_hat[b : b + 1], rho, ev, startup=0.5)["size_error"][0, 0] for b in range(3)]
+    assert batch.tolist() == alone
+    steady = t >= 2.0
+    assert np.array_equal(batch, (rho_hat[:, steady, 0] - rho[steady, 0]).mean(axis=1))
+    pairwise = (rho_hat[0, steady, 0] - rho[steady, 0]).mean()  # what a batch of one gave before
+    assert alone[0] == pytest.approx(pairwise, rel=1e-14)

@@ -99,8 +99,19 @@ def event_metrics(t, flags, rho_hat, rho_true, events, *, startup: float = DEFAU
         out["false_alarm_before"][:, e] = (flags[:, :, i] & before).astype(float) @ dt
         steady = _window(t, ev.onset + settle, ev.end)
         if steady.any():
-            out["size_error"][:, e] = (rho_hat[:, steady, i] - np.asarray(rho_true)[steady, i]).mean(axis=1)
+            out["size_error"][:, e] = _time_mean(rho_hat[:, steady, i] - np.asarray(rho_true)[steady, i])
     return out
+
+
+def _time_mean(x: np.ndarray) -> np.ndarray:
+    """(B,): each run's mean over time of ``x`` (B, n), summed sample after sample whatever B (D39).
+
+    ``x.mean(axis=1)`` would sum a batch of one pairwise but a larger batch (whose fancy-indexed rows come out
+    strided) sample after sample, so a run's last bits depended on its batch, and E5's chunks of one seed differed
+    from the one-batch numbers. The cumulative sum is sequential for every B: the ``mean`` of any batch of two or
+    more runs, bit for bit (tests/test_fdd_metric_edges.py).
+    """
+    return np.cumsum(x, axis=1)[:, -1] / x.shape[1]
 
 
 def false_alarm_time(t, flags, rho_true, *, startup: float = DEFAULT_STARTUP, settle: float = DEFAULT_SETTLE) -> np.ndarray:
