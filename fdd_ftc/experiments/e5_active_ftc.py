@@ -41,6 +41,11 @@ Contenders (issue 16): a controller contender runs in ``ntsc_ftc``'s place (A-AE
 appears in the tables, the figure and the recording under its name; an estimator contender is replayed on
 ``ntsc_ftc``'s recorded loop and gets ROC rows beside it, judged by the same equal-FAR claims (D36).
 
+Monte Carlo (D39): each variant's seeds run in chunks (``fdd_ftc.montecarlo.monte_carlo_groups``, one task per
+variant and chunk on the active backend), each reduced to its per-seed window metrics, divergence time, in-loop FDD
+metrics and ρ̂ (the ROC pools every seed's); only the runs the recording, the figure and the events read (the first
+``--log-seeds``) come back whole, and every run of the loop an estimator contender replays.
+
 Profiles: ``paper`` is the set-up above, 20 s, 10 seeds. ``quick`` (a smoke test, not the paper's set-up)
 compresses the schedule to fit a 20 s budget: horizon 4 s, start-up 1 s, ρ2 = 0.4 on [2, 3.5) s, ρ1 = 0.7 from
 3 s, 2 seeds,
@@ -55,7 +60,9 @@ switching), ``tracking/<variant>/e1``, ``control/<variant>/u1``, ``estimate/<var
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -67,8 +74,8 @@ from ..control.gains import NTSCGains, SMCGains
 from ..estimation import make_filter
 from ..estimation.decision import PAPER_THRESHOLDS, ThresholdDecision
 from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time
-from ..loop import SimResult, simulate
-from ..parallel import map_tasks
+from ..loop import SimResult, concat_results, simulate
+from ..montecarlo import monte_carlo_groups
 from ..recording import Recording
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..reports import Table, summarise
@@ -78,6 +85,7 @@ from .common import E5_FILTER as FILTER, E5_FILTER_Q0 as FILTER_Q0, E5_PROFILES 
 from .common import e5_filter_settings as filter_settings, e5_scenario as scenario
 from .common import (COLORS, E3_Q, E3_R, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
                      ntsc_gains, usable_thresholds)
+from .filter_monte_carlo import has_estimator_contenders
 from .registry import ExperimentResult, RunContext, experiment
 from .roc_report import roc_claims, roc_results, roc_table
 from ..contenders.estimators import estimator_runs, usable, with_status_rows
@@ -118,9 +126,9 @@ def build_filter(sc: Scenario, name: str = FILTER, **reading):
 
 
 def simulate_variant(name: str, sc: Scenario, gains: NTSCGains, filter_reading: dict | None = None,
-                     thresholds: dict | None = None) -> SimResult:
-    """One E5 variant over the scenario's seeds (see the module table). ``filter_reading``: filter settings of
-    a non-literal reading; ``thresholds``: ``{filter: Th}`` (default: the paper's Th for every filter)."""
+                     thresholds: dict | None = None, seeds=None) -> SimResult:
+    """One E5 variant over ``seeds`` (default the scenario's; see the module table). ``filter_reading``: filter
+    settings of a non-literal reading; ``thresholds``: ``{filter: Th}`` (default: the paper's Th for every filter)."""
     v = VARIANTS[name]
     controller = make_controller(v.controller, sc.arm, ntsc=gains, smc=SMCGains())
     kw = {}
@@ -132,7 +140,7 @@ def simulate_variant(name: str, sc: Scenario, gains: NTSCGains, filter_reading: 
         controller = TrueFault(controller, sc.rho)
     # a diverging filter overflows to inf/NaN; that is a result (counted in the table notes), not a warning
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return simulate(sc, controller, feedback=v.feedback, **kw)
+        return simulate(sc, controller, feedback=v.feedback, seeds=seeds, **kw)
 
 
 # -- windows ---------------------------------------------------------------------------------------------
@@ -172,6 +180,82 @@ def window_metrics(r: SimResult, wins) -> dict[str, dict[str, np.ndarray]]:
 
 WINDOW_LABELS = {"rmse": "RMSE e [rad]", "max_abs": "max |e| [rad]", "energy": "energy ∫u² dt [N² m² s]",
                  "chattering": "chattering Σ|Δu| [N m]"}
+
+
+# -- Monte Carlo in chunks (D39) -------------------------------------------------------------------------
+
+# Measured (tracemalloc peak of variant_chunk, 2 s, 8 and 16 seeds): 225 and 210 bytes per seed and sample for
+# ntsc_ftc (A-AEKF and decision in the loop: the runs, the filter's state, the metrics' temporaries), 169 and 156
+# for ntsc_ftc_ideal; 320 leaves a margin (an estimate from a measurement, as filter_monte_carlo's).
+BYTES_PER_SEED_SAMPLE = 320
+
+
+@dataclass(frozen=True)
+class VariantMonteCarlo:
+    """One variant's Monte Carlo reduced to what E5 reads (D39); per-seed arrays have a first axis over the seeds."""
+
+    sim: SimResult  # the kept runs (the first seeds; every seed of an estimator contender's base), in seed order
+    gone: np.ndarray  # (B,) divergence time of x, u_applied or x_hat, inf if never (common.diverged_at)
+    wm: dict  # window name -> metric -> (B, 2), as window_metrics
+    fdd: dict | None  # event_metrics and "false_alarm" (B, ...) when the controller reads a filter's ρ̂ and flags
+    rho_hat: np.ndarray | None  # (B, N+1, 2) every seed's ρ̂, with fdd: the ROC pools all samples of all seeds
+
+
+def loop_metrics(r: SimResult, wins, events, startup: float) -> dict:
+    """What E5's tables, claims and ROC read of the batch ``r``, per seed (first axis over ``r.seeds``)."""
+    m = {("gone",): diverged_at(r.t, r.x, r.u_applied, r.x_hat)}
+    for k, per in window_metrics(r, wins).items():
+        m.update({("wm", k, name): v for name, v in per.items()})
+    if r.flags is not None and r.rho_hat is not None:
+        ev = event_metrics(r.t, r.flags, r.rho_hat, r.rho, events, startup=startup)
+        m.update({("fdd", key): v for key, v in ev.items()})
+        m[("fdd", "false_alarm")] = false_alarm_time(r.t, r.flags, r.rho, startup=startup)
+        m[("rho_hat",)] = r.rho_hat  # monte_carlo copies it: the view would hold the whole batch
+    return m
+
+
+def variant_chunk(chunk, *, name: str, sc: Scenario, gains: NTSCGains, filter_reading: dict, thresholds: dict, wins,
+                  events, startup: float):
+    """One chunk of one variant's seeds: ``(metrics, kept)`` for ``fdd_ftc.montecarlo`` (:func:`loop_metrics`)."""
+    r = simulate_variant(name, sc, gains, filter_reading, thresholds, seeds=chunk.seeds)
+    kept = {seed: copy.deepcopy(r.run(i)) for seed, i in zip(chunk.keep, chunk.keep_positions)}  # a view holds the chunk
+    return loop_metrics(r, wins, events, startup), kept
+
+
+def kept_seeds(ctx, seeds, names) -> dict:
+    """``{variant: seeds kept whole}``: the first ``--log-seeds`` (recording; seed 0 for the figure and the events),
+    and every seed of the estimator contenders' base loop (they replay all of its runs, D38/D39)."""
+    first = tuple(seeds[: max(1, ctx.log_seeds or 1)])
+    keep = {n: first for n in names}
+    base = contender_base([n for n in names if VARIANTS[n].fdd in ("a_aekf", "aekf")])
+    if base is not None and has_estimator_contenders(ctx):
+        keep[base] = tuple(seeds)
+    return keep
+
+
+def contender_base(fdd_names):
+    """The variant whose loop estimator contenders replay: the paper's scheme, else the first with FDD (or None)."""
+    return "ntsc_ftc" if "ntsc_ftc" in fdd_names else next(iter(fdd_names), None)
+
+
+def variant_monte_carlo(ctx, sc: Scenario, names, gains: NTSCGains, filter_reading: dict, thresholds: dict, wins, events,
+                        startup: float, *, size: int | None = None) -> dict[str, VariantMonteCarlo]:
+    """Every variant's seeds in chunks, one task per (variant, chunk) on the active backend (D39); ``size``: seeds
+    per chunk (results do not depend on it)."""
+    keep = kept_seeds(ctx, sc.seeds, names)
+    fns = {n: partial(variant_chunk, name=n, sc=sc, gains=gains, filter_reading=dict(filter_reading or {}),
+                      thresholds=dict(thresholds), wins=tuple(wins), events=tuple(events), startup=startup) for n in names}
+    mcs = monte_carlo_groups(fns, sc.seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * (sc.n_steps + 1)), keep=keep,
+                             jobs=ctx.jobs, size=size)
+    return {n: _reduced(mcs[n], keep[n], wins) for n in names}
+
+
+def _reduced(mc, keep, wins) -> VariantMonteCarlo:
+    """A variant's folded Monte Carlo as :class:`VariantMonteCarlo` (the kept runs joined in seed order)."""
+    m = mc.metrics
+    wm = {window_name(w): {k: m[("wm", window_name(w), k)] for k in WINDOW_LABELS} for w in wins}
+    fdd = {key[1]: v for key, v in m.items() if key[0] == "fdd"} or None
+    return VariantMonteCarlo(concat_results([mc.kept[s] for s in keep]), m[("gone",)], wm, fdd, m.get(("rho_hat",)))
 
 
 # -- recording -------------------------------------------------------------------------------------------
@@ -410,18 +494,20 @@ def run(ctx: RunContext) -> ExperimentResult:
     gains, gains_note, gains_source = ntsc_gains(ctx)
     filter_reading = ctx.reading.overrides("filter")
     thresholds, th_note = decision_thresholds(ctx, sc, names, filter_reading)
-    sims = map_tasks(simulate_variant, [(n, sc, gains, filter_reading, thresholds) for n in names], ctx.jobs)
-    res = dict(zip(names, sims))
+    wins = windows(sc, prof["transient"])
+    events = events_from_scenario(sc)
+    mcs = variant_monte_carlo(ctx, sc, names, gains, filter_reading, thresholds, wins, events, prof["transient"])
+    res = {n: mc.sim for n, mc in mcs.items()}  # the kept runs (recording, figure, estimator contenders), D39
     from ..contenders.registry import of_kind
 
+    # a controller contender's loop is one batch of every seed (issue 16 runs, kept whole as D38's contenders)
     csims = {c.name: contender_variant(c, sc, filter_reading, thresholds)
              for c in ([] if ctx.study else of_kind(ctx.contenders, "controller"))}
-    wins = windows(sc, prof["transient"])
 
-    wm, rows = {}, []
-    gone = {n: diverged_at(r.t, r.x, r.u_applied, r.x_hat) for n, r in res.items()}
-    for n, r in res.items():
-        wm[n] = window_metrics(r, wins)
+    rows = []
+    wm = {n: mc.wm for n, mc in mcs.items()}
+    gone = {n: mc.gone for n, mc in mcs.items()}
+    for n in names:
         for w in wins:
             k = window_name(w)
             for j in range(2):
@@ -459,14 +545,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
     fdd, fdd_rows = {}, []
-    events = events_from_scenario(sc)
-    for n, r in res.items():  # the paper's variants only: a contender's loop uses ntsc_ftc's filter and decision
-        if r.flags is None or r.rho_hat is None:
+    for n, mc in mcs.items():  # the paper's variants only: a contender's loop uses ntsc_ftc's filter and decision
+        if mc.fdd is None:
             continue
-        m = event_metrics(r.t, r.flags, r.rho_hat, r.rho, events, startup=prof["transient"])
-        m["false_alarm"] = false_alarm_time(r.t, r.flags, r.rho, startup=prof["transient"])
-        m["labels"] = [ev.label for ev in events]
-        fdd[n] = m
+        m = fdd[n] = {**mc.fdd, "labels": [ev.label for ev in events]}
         for e, ev in enumerate(events):
             for key, label in (("detected", "detected [fraction]"), ("isolated", "isolated [fraction]"),
                                ("delay", "detection delay [s]"), ("false_alarm_before", "false-alarm time before onset [s]"),
@@ -487,11 +569,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     cruns = {}
     if fdd:
         r0 = res[next(iter(fdd))]
-        rocs = roc_results(r0.t, {n: res[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
+        rocs = roc_results(r0.t, {n: mcs[n].rho_hat for n in fdd}, r0.rho, events, seed=ctx.base_seed,
                            fixed={n: _fixed_points(thresholds.get(VARIANTS[n].fdd, PAPER_THRESHOLDS)) for n in fdd},
                            startup=prof["transient"])
         # estimator contenders (issue 16, D36): replayed on the paper scheme's loop data, judged as its filter is
-        base = "ntsc_ftc" if "ntsc_ftc" in fdd else next(iter(fdd))
+        base = contender_base(list(fdd))  # kept whole when an estimator contender replays it (kept_seeds)
         cruns, crocs, cfind = contender_rocs(ctx, res[base], sc, base, filter_reading, events, prof["transient"])
         findings += cfind
         roc = roc_table("e5_fdd_roc", "E5: fault diagnosis in the closed loop without a chosen threshold (ROC of |ρ̂i|)",

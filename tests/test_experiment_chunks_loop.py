@@ -1,0 +1,132 @@
+"""E5 (and E4) run their closed-loop Monte Carlo in chunks of seeds, one task per (variant, chunk)
+(fdd_ftc.montecarlo.monte_carlo_groups, D39): chunked equals unchunked.
+
+Two levels, as tests/test_experiment_chunks.py for E1-E3. (1) E5's reduced Monte Carlo: one chunk gives the numbers
+E5 computed before it streamed (``simulate_variant`` over every seed, then ``window_metrics`` / ``diverged_at`` /
+``event_metrics`` / ``false_alarm_time`` on the batch), and chunks of one seed give them bit for bit too. (2) The whole
+experiment (quick profile, SPEC §3's untuned gains, 3 seeds, all recorded) in chunks of 2 seeds against one chunk:
+tables, claims and the recording the same.
+"""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdd_ftc.control.gains import NTSCGains
+from fdd_ftc.estimation.decision import PAPER_THRESHOLDS
+from fdd_ftc.estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time
+from fdd_ftc.experiments import RunContext, run_experiment
+from fdd_ftc.experiments import e5_active_ftc as e5
+from fdd_ftc.experiments.common import E5_PROFILES, diverged_at
+
+_spec = importlib.util.spec_from_file_location("rrd_equal", Path(__file__).parents[1] / "tools" / "rrd_equal.py")
+rrd_equal = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(rrd_equal)
+
+UNTUNED = {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3}  # SPEC §3's untuned gains: no E7 tuning run
+GAINS = NTSCGains(**UNTUNED)
+SEEDS = (0, 1, 2)
+PROF = E5_PROFILES["quick"]
+NAMES = ("ntsc", "ntsc_ftc")  # one variant without FDD, one with (ρ̂, flags, the ROC's scores)
+THRESHOLDS = {"a_aekf": PAPER_THRESHOLDS}
+
+
+@pytest.fixture(scope="module")
+def gains(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gains") / "gains.json"
+    path.write_text(json.dumps({"ntsc": UNTUNED,
+                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
+    return path
+
+
+def _e5_mc(size):
+    sc = e5.scenario(PROF["horizon"], PROF["faults"], SEEDS)
+    wins, events = e5.windows(sc, PROF["transient"]), events_from_scenario(sc)
+    ctx = RunContext(profile="quick", contenders=(), log_seeds=2)
+    return e5.variant_monte_carlo(ctx, sc, NAMES, GAINS, {}, THRESHOLDS, wins, events, PROF["transient"], size=size), sc
+
+
+def _same_mc(a, b):
+    assert a.keys() == b.keys()
+    for n in a:
+        assert np.array_equal(a[n].gone, b[n].gone)
+        for w in a[n].wm:
+            for k in a[n].wm[w]:
+                assert np.array_equal(a[n].wm[w][k], b[n].wm[w][k]), (n, w, k)
+        assert (a[n].fdd is None) == (b[n].fdd is None)
+        for k in a[n].fdd or {}:
+            assert np.array_equal(a[n].fdd[k], b[n].fdd[k], equal_nan=True), (n, k)
+        assert (a[n].rho_hat is None and b[n].rho_hat is None) or np.array_equal(a[n].rho_hat, b[n].rho_hat)
+        assert a[n].sim.seeds == b[n].sim.seeds == SEEDS[:2]
+        for name in ("x", "y", "u_applied", "x_hat"):
+            assert np.array_equal(getattr(a[n].sim, name), getattr(b[n].sim, name))
+
+
+@pytest.fixture(scope="module")
+def e5_one_chunk():
+    return _e5_mc(len(SEEDS))
+
+
+def test_e5_one_chunk_is_the_one_batch_computation(e5_one_chunk):
+    """What E5 computed before it streamed: each variant's seeds in one simulate call, the metrics on the batch."""
+    mcs, sc = e5_one_chunk
+    wins, events, startup = e5.windows(sc, PROF["transient"]), events_from_scenario(sc), PROF["transient"]
+    for n in NAMES:
+        r = e5.simulate_variant(n, sc, GAINS, {}, THRESHOLDS)
+        assert np.array_equal(mcs[n].gone, diverged_at(r.t, r.x, r.u_applied, r.x_hat))
+        for w, per in e5.window_metrics(r, wins).items():
+            for k, v in per.items():
+                assert np.array_equal(mcs[n].wm[w][k], v), (n, w, k)
+        if r.flags is None:
+            assert mcs[n].fdd is None and mcs[n].rho_hat is None
+            continue
+        ev = event_metrics(r.t, r.flags, r.rho_hat, r.rho, events, startup=startup)
+        assert list(mcs[n].fdd) == [*ev, "false_alarm"]
+        for k, v in ev.items():
+            assert np.array_equal(mcs[n].fdd[k], v, equal_nan=True), k
+        assert np.array_equal(mcs[n].fdd["false_alarm"], false_alarm_time(r.t, r.flags, r.rho, startup=startup))
+        assert np.array_equal(mcs[n].rho_hat, r.rho_hat)
+        assert np.array_equal(mcs[n].sim.x, r.x[:2]) and np.array_equal(mcs[n].sim.flags, r.flags[:2])
+
+
+def test_e5_chunks_of_one_seed_equal_one_chunk(e5_one_chunk):
+    _same_mc(_e5_mc(1)[0], e5_one_chunk[0])
+
+
+def _bodies(out: Path) -> dict[str, str]:
+    return {p.name: "".join(l for l in p.read_text().splitlines(True) if not l.startswith("#"))
+            for p in sorted((out / "tables").glob("*.csv"))}
+
+
+def _run_sized(monkeypatch, module, eid, sizes, out_dir, gains):
+    """Run ``eid`` once per chunk size (None: the size monte_carlo_groups picks); ``{size: out dir}``."""
+    real = module.monte_carlo_groups
+    outs = {}
+    for size in sizes:
+        chunks = []
+
+        def sized(*args, _size=size, **kw):
+            res = real(*args, **{**kw, "size": _size})
+            chunks.append({k: r.chunks for k, r in res.items()})
+            return res
+
+        monkeypatch.setattr(module, "monte_carlo_groups", sized)
+        outs[size] = out_dir / f"size{size}"
+        run_experiment(eid, RunContext(profile="quick", seeds=3, log_seeds=3, out_dir=outs[size], contenders=(),
+                                       gains=gains))
+        assert chunks and all(set(c.values()) == {2 if size == 2 else 1} for c in chunks), chunks
+    return outs
+
+
+def _same_outputs(eid, a: Path, b: Path):
+    assert _bodies(a) == _bodies(b) != {}
+    assert (a / "claims" / f"{eid}.json").read_text() == (b / "claims" / f"{eid}.json").read_text()
+    assert rrd_equal.differences(str(a / "rrd" / f"{eid}.rrd"), str(b / "rrd" / f"{eid}.rrd")) == []
+
+
+def test_e5_in_chunks_equals_one_chunk(tmp_path, monkeypatch, gains):
+    outs = _run_sized(monkeypatch, e5, "e5", (2, None), tmp_path, gains)  # None: one chunk (3 seeds fit the budget)
+    _same_outputs("e5", outs[2], outs[None])
