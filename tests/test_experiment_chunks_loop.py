@@ -1,11 +1,11 @@
-"""E5 (and E4) run their closed-loop Monte Carlo in chunks of seeds, one task per (variant, chunk)
+"""E5 and E4 run their closed-loop Monte Carlo in chunks of seeds, one task per (variant, chunk)
 (fdd_ftc.montecarlo.monte_carlo_groups, D39): chunked equals unchunked.
 
 Two levels, as tests/test_experiment_chunks.py for E1-E3. (1) E5's reduced Monte Carlo: one chunk gives the numbers
 E5 computed before it streamed (``simulate_variant`` over every seed, then ``window_metrics`` / ``diverged_at`` /
 ``event_metrics`` / ``false_alarm_time`` on the batch), and chunks of one seed give them bit for bit too. (2) The whole
 experiment (quick profile, SPEC §3's untuned gains, 3 seeds, all recorded) in chunks of 2 seeds against one chunk:
-tables, claims and the recording the same.
+tables, claims and the recording the same. E4 the same way, on a short horizon at level (1).
 """
 
 import importlib.util
@@ -19,6 +19,8 @@ from fdd_ftc.control.gains import NTSCGains
 from fdd_ftc.estimation.decision import PAPER_THRESHOLDS
 from fdd_ftc.estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time
 from fdd_ftc.experiments import RunContext, run_experiment
+from fdd_ftc.control import metrics as M
+from fdd_ftc.experiments import e4_smc_vs_ntsc as e4
 from fdd_ftc.experiments import e5_active_ftc as e5
 from fdd_ftc.experiments.common import E5_PROFILES, diverged_at
 
@@ -110,14 +112,14 @@ def _run_sized(monkeypatch, module, eid, sizes, out_dir, gains):
 
         def sized(*args, _size=size, **kw):
             res = real(*args, **{**kw, "size": _size})
-            chunks.append({k: r.chunks for k, r in res.items()})
+            chunks.append({k: (r.chunks, len(r.seeds)) for k, r in res.items()})
             return res
 
         monkeypatch.setattr(module, "monte_carlo_groups", sized)
         outs[size] = out_dir / f"size{size}"
         run_experiment(eid, RunContext(profile="quick", seeds=3, log_seeds=3, out_dir=outs[size], contenders=(),
                                        gains=gains))
-        assert chunks and all(set(c.values()) == {2 if size == 2 else 1} for c in chunks), chunks
+        assert chunks and all(n == (-(-b // size) if size else 1) for c in chunks for n, b in c.values()), chunks
     return outs
 
 
@@ -130,3 +132,58 @@ def _same_outputs(eid, a: Path, b: Path):
 def test_e5_in_chunks_equals_one_chunk(tmp_path, monkeypatch, gains):
     outs = _run_sized(monkeypatch, e5, "e5", (2, None), tmp_path, gains)  # None: one chunk (3 seeds fit the budget)
     _same_outputs("e5", outs[2], outs[None])
+
+
+# -- E4 ------------------------------------------------------------------------------------------------------
+
+E4_KEYS = (("faults", "ntsc"), ("nominal", "smc"), ("noise_free", "ntsc"))  # a fault onset; SMC's s; the one-run pair
+E4_HORIZON = 4.5  # s: past the ρ2 onset at 4 s
+
+
+def _e4_mc(size):
+    return e4.case_monte_carlo(RunContext(profile="quick", contenders=(), log_seeds=2), E4_KEYS, E4_HORIZON, SEEDS, GAINS,
+                               size=size)
+
+
+@pytest.fixture(scope="module")
+def e4_one_chunk():
+    return _e4_mc(len(SEEDS))
+
+
+def test_e4_one_chunk_is_the_one_batch_computation(e4_one_chunk):
+    """What E4 computed before it streamed: each (case, controller) in one simulate call, the metrics on the batch."""
+    res, mets, gone = e4_one_chunk
+    for case, c in E4_KEYS:
+        r = e4._simulate_case(case, c, E4_HORIZON, SEEDS, GAINS)
+        assert res[(case, c)].seeds == r.seeds[:2] and np.array_equal(res[(case, c)].x, r.x[:2])
+        assert np.array_equal(gone[(case, c)], diverged_at(r.t, r.x, r.u_applied))
+        for k, v in M.tracking_metrics(r.t, r.error, r.u_applied).items():
+            assert np.array_equal(mets[(case, c, "all")][k], v, equal_nan=True), (case, c, k)
+        _, e2, u2 = M.window(r.t, r.error, r.u_applied, t0=M.TRANSIENT)
+        assert np.array_equal(mets[(case, c, "after")]["rmse"], M.rmse(e2))
+        assert np.array_equal(mets[(case, c, "after")]["chattering"], M.chattering_index(u2))
+        if case == "faults":
+            onset = min(f.start for f in r.scenario.faults)
+            assert np.array_equal(mets[(case, c, "fault")]["max_abs_after"], M.max_abs_after(r.t, r.error, onset))
+        else:
+            assert (case, c, "fault") not in mets
+    assert len(gone[("noise_free", "ntsc")]) == 1
+
+
+def test_e4_chunks_of_one_seed_equal_one_chunk(e4_one_chunk):
+    res, mets, gone = _e4_mc(1)
+    ores, omets, ogone = e4_one_chunk
+    assert mets.keys() == omets.keys() and gone.keys() == ogone.keys()
+    for k in mets:
+        assert mets[k].keys() == omets[k].keys()
+        for name in mets[k]:
+            assert np.array_equal(mets[k][name], omets[k][name], equal_nan=True), (k, name)
+    for k in gone:
+        assert np.array_equal(gone[k], ogone[k])
+        for name in ("x", "u_applied"):
+            assert np.array_equal(getattr(res[k], name), getattr(ores[k], name))
+
+
+def test_e4_in_chunks_equals_one_chunk(tmp_path, monkeypatch, gains):
+    outs = _run_sized(monkeypatch, e4, "e4", (2, None), tmp_path, gains)
+    _same_outputs("e4", outs[2], outs[None])

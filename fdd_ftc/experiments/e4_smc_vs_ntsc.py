@@ -24,9 +24,16 @@ The recording ``e4.rrd`` groups entities by case: ``<case>/tracking/<ctrl>/e1``,
 ``<case>/surface/ntsc/psi1`` (ψ), ``<case>/surface/smc/s1`` (s), ``<case>/arm/<ctrl>`` (the arm as 2-D line
 strips at 50 Hz; ``<case>/arm/reference`` is the arm on θd), ``faults/fault/true/rho1`` and ``faults/events``.
 The blueprint has one tab per case.
+
+Monte Carlo (D39): every (case, controller)'s seeds run in chunks (``fdd_ftc.montecarlo.monte_carlo_groups``, one
+task per run and chunk on the active backend), each reduced to its per-seed metrics and divergence time; only the
+first ``--log-seeds`` runs (recording, figures) come back whole. Controller contenders run whole, as before.
 """
 
 from __future__ import annotations
+
+import copy
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -37,10 +44,10 @@ from ..control.ftc import make_controller
 from ..control.gains import NTSCGains, SMCGains
 from ..control.ntsc import torque_for_acceleration
 from ..errors import ConfigError
-from ..loop import SimResult, simulate
+from ..loop import SimResult, concat_results, simulate
+from ..montecarlo import monte_carlo_groups
 from ..claims import AllOf, Claim, Compare, Measurement
 from ..paper_scenarios import E3_FAULTS, constant_noise
-from ..parallel import map_tasks
 from ..figures import controller_comparison
 from ..recording import Recording
 from ..reports import Table, summarise
@@ -94,9 +101,61 @@ def build_controller(name: str, scenario: Scenario, gains: NTSCGains):
     return make_controller(name, scenario.arm, ntsc=gains, smc=SMCGains())
 
 
-def _simulate_case(case: str, controller: str, horizon: float, seeds: tuple, gains: NTSCGains) -> SimResult:
+def _simulate_case(case: str, controller: str, horizon: float, seeds: tuple, gains: NTSCGains, runs=None) -> SimResult:
+    """``controller`` in ``case`` (the case's scenario of ``seeds``) over ``runs`` (default: the scenario's seeds)."""
     sc = case_scenario(case, horizon, seeds)
-    return simulate(sc, build_controller(controller, sc, gains))
+    return simulate(sc, build_controller(controller, sc, gains), seeds=runs)
+
+
+# -- Monte Carlo in chunks (D39) -------------------------------------------------------------------------
+
+# Measured (tracemalloc peak of case_chunk, 2 s, 8 and 16 seeds, faults/ntsc and nominal/smc): 170 and 157 bytes
+# per seed and sample (the runs with ψ or s, the metrics' temporaries); 240 leaves a margin (an estimate from a
+# measurement, as E5's).
+BYTES_PER_SEED_SAMPLE = 240
+
+
+def run_metrics(r: SimResult) -> dict:
+    """What E4's tables and claims read of the batch ``r``, per seed: ``{(part, metric): (B, 2)}`` with the parts
+    ``all`` (SPEC §3's metrics), ``after`` (t >= 2 s), ``fault`` (after the first onset, faulty cases only), and
+    ``("gone",)`` (B,) the divergence time of x or u_applied."""
+    e, u = r.error, r.u_applied
+    m = {("all", k): v for k, v in M.tracking_metrics(r.t, e, u).items()}
+    _, e2, u2 = M.window(r.t, e, u, t0=M.TRANSIENT)
+    m[("after", "rmse")], m[("after", "chattering")] = M.rmse(e2), M.chattering_index(u2)
+    if r.scenario.faults:
+        m[("fault", "max_abs_after")] = M.max_abs_after(r.t, e, min(f.start for f in r.scenario.faults))
+    m[("gone",)] = diverged_at(r.t, r.x, r.u_applied)
+    return m
+
+
+def case_chunk(chunk, *, case: str, controller: str, horizon: float, seeds: tuple, gains: NTSCGains):
+    """One chunk of one (case, controller)'s seeds: ``(metrics, kept)`` for ``fdd_ftc.montecarlo`` (:func:`run_metrics`)."""
+    r = _simulate_case(case, controller, horizon, seeds, gains, runs=chunk.seeds)
+    kept = {seed: copy.deepcopy(r.run(i)) for seed, i in zip(chunk.keep, chunk.keep_positions)}  # a view holds the chunk
+    return run_metrics(r), kept
+
+
+def case_monte_carlo(ctx, keys, horizon: float, seeds, gains: NTSCGains, *, size: int | None = None):
+    """Every ``(case, controller)`` of ``keys`` over its case's seeds in chunks, one task per (key, chunk) on the
+    active backend (D39); ``size``: seeds per chunk (results do not depend on it). Returns ``(res, mets, gone)``:
+    the kept runs ``{key: SimResult}`` (the first ``--log-seeds``: recording, figures), ``{(case, c, part): {metric:
+    (S, 2)}}`` and ``{key: (S,)}``."""
+    runs = {k: case_scenario(k[0], horizon, seeds).seeds for k in keys}  # noise_free: one run
+    keep = {k: s[: max(1, ctx.log_seeds or 1)] for k, s in runs.items()}
+    fns = {k: partial(case_chunk, case=k[0], controller=k[1], horizon=horizon, seeds=tuple(seeds), gains=gains) for k in keys}
+    samples = case_scenario(CASES[0], horizon, seeds).n_steps + 1
+    out = monte_carlo_groups(fns, runs, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * samples), keep=keep, jobs=ctx.jobs,
+                             size=size)
+    res, mets, gone = {}, {}, {}
+    for k, mc in out.items():
+        res[k] = concat_results([mc.kept[s] for s in keep[k]])
+        for (part, *name), v in mc.metrics.items():
+            if part == "gone":
+                gone[k] = v
+            else:
+                mets.setdefault((*k, part), {})[name[0]] = v
+    return res, mets, gone
 
 
 # -- metrics and tables --------------------------------------------------------------------------------
@@ -263,11 +322,10 @@ def contender_rows_and_findings(csims: dict, res: dict, mets: dict) -> tuple[lis
             rows.append({"case": case, "controller": name, "contender status": r})
             findings += status_findings("e4", claim[case], {name: r})
             continue
-        gone = diverged_at(r.t, r.x, r.u_applied)
+        m = run_metrics(r)  # the paper's controllers' metrics, on the contender's whole batch
+        gone, after = m[("gone",)], m[("after", "rmse")]
         status = divergence_text(name, gone) or "ran"
-        m_all = M.tracking_metrics(r.t, r.error, r.u_applied)
-        _, e2, u2 = M.window(r.t, r.error, r.u_applied, t0=M.TRANSIENT)
-        after = M.rmse(e2)
+        m_all = {k[1]: v for k, v in m.items() if k[0] == "all"}
         rows += [{**row, "contender status": status} for row in metric_rows(m_all, gone, case=case, controller=name)]
         rows += [{"case": case, "controller": name, "joint": j + 1, "metric": "RMSE e after 2 s [rad]",
                   **summarise(after[:, j], gone), "contender status": status} for j in range(2)]
@@ -293,23 +351,14 @@ def run(ctx: RunContext) -> ExperimentResult:
     horizon = prof["horizon"]
     gains, gains_note, gains_source = ntsc_gains(ctx)
     keys = [(case, c) for case in CASES for c in CONTROLLERS] + list(EXTRA_RUNS)
-    tasks = [(case, c, horizon, tuple(seeds), gains) for case, c in keys]
-    sims = map_tasks(_simulate_case, tasks, ctx.jobs)  # one task a worker at a time; results in task order
-    res = dict(zip(keys, sims))
+    res, mets, gone = case_monte_carlo(ctx, keys, horizon, seeds, gains)  # res: the kept runs (D39)
 
-    mets, rows = {}, []
-    for (case, c), r in res.items():
-        e, u = r.error, r.u_applied
-        mets[(case, c, "all")] = M.tracking_metrics(r.t, e, u)
-        t2, e2, u2 = M.window(r.t, e, u, t0=M.TRANSIENT)
-        mets[(case, c, "after")] = {"rmse": M.rmse(e2), "chattering": M.chattering_index(u2)}
-        if r.scenario.faults:
-            onset = min(f.start for f in r.scenario.faults)
-            mets[(case, c, "fault")] = {"max_abs_after": M.max_abs_after(r.t, e, onset)}
-        gone = diverged_at(r.t, r.x, r.u_applied)
-        rows += metric_rows(mets[(case, c, "all")], gone, case=case, controller=c)
+    rows = []
+    for case, c in keys:
+        rows += metric_rows(mets[(case, c, "all")], gone[(case, c)], case=case, controller=c)
         rows += [
-            {"case": case, "controller": c, "joint": j + 1, "metric": "RMSE e after 2 s [rad]", **summarise(mets[(case, c, "after")]["rmse"][:, j], gone)}
+            {"case": case, "controller": c, "joint": j + 1, "metric": "RMSE e after 2 s [rad]",
+             **summarise(mets[(case, c, "after")]["rmse"][:, j], gone[(case, c)])}
             for j in range(2)
         ]
     csims = _contender_sims(ctx, horizon, seeds)
