@@ -500,7 +500,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     res = {n: mc.sim for n, mc in mcs.items()}  # the kept runs (recording, figure, estimator contenders), D39
     from ..contenders.registry import of_kind
 
-    # a controller contender's loop is one batch of every seed (issue 16 runs, kept whole as D38's contenders)
+    # a controller contender's loop is one batch of every seed, kept whole (issue 16, D39)
     csims = {c.name: contender_variant(c, sc, filter_reading, thresholds)
              for c in ([] if ctx.study else of_kind(ctx.contenders, "controller"))}
 
