@@ -23,7 +23,8 @@ kept runs, and the results of chunks that finished before an earlier one (at mos
 since tasks start in seed order). Measured for E1 (``montecarlo_e1``, serial, 2 s horizon, default budget,
 chunks of 416 seeds): peak RSS 791 MiB for 1,000 seeds, 880 MiB for 10,000 (x86_64, 2 cores, shared).
 Results do not depend on the budget, the backend or the number of workers (tests check this against the
-unchunked computation).
+unchunked computation). :func:`monte_carlo_groups` runs several of them (E4's runs, E5's variants, D39) as one map,
+one task per group and chunk, so their chunks share the workers.
 """
 
 from __future__ import annotations
