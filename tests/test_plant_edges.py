@@ -140,3 +140,20 @@ def test_as_batch_gives_contiguous_float64_and_passes_a_ready_array_through():
         out = P._as_batch(a, (3, 2))
         assert out.dtype == np.float64 and out.flags.c_contiguous and out.shape == (3, 2)
         np.testing.assert_array_equal(out, np.broadcast_to(np.asarray(a, dtype=float), (3, 2)))
+
+
+def test_the_defaults_are_a_healthy_arm_without_disturbance():
+    zeros = np.zeros((3, 2))
+    np.testing.assert_array_equal(P.state_derivative(X, U, PARAMS), P.state_derivative(X, U, PARAMS, zeros, zeros))
+    np.testing.assert_array_equal(P.euler_step(X, U, 1e-3, PARAMS), P.euler_step(X, U, 1e-3, PARAMS, zeros, zeros))
+    for integrator in P.INTEGRATORS:
+        pl = P.Plant(params=PARAMS, integrator=integrator)
+        np.testing.assert_array_equal(pl.advance(X, U, 0.0, 1e-3), pl.advance(X, U, 0.0, 1e-3, zeros))
+        np.testing.assert_array_equal(pl.step(X, U, 0.0, 1e-3), pl.step(X, U, 0.0, 1e-3, zeros))
+
+
+def test_disturbance_at_a_float32_time_is_the_float64_value():
+    t = np.array([0.1, 0.7], dtype=np.float32)
+    d = P.Plant(disturbance_amplitude=2.0).disturbance(t)
+    assert d.dtype == np.float64
+    np.testing.assert_array_equal(d, P.Plant(disturbance_amplitude=2.0).disturbance(t.astype(float)))
