@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from dataclasses import replace
 from functools import partial
@@ -60,6 +61,12 @@ def diverged_at(t: np.ndarray, *arrays: np.ndarray) -> np.ndarray:
         raise ConfigError("diverged_at", "no arrays", "needs at least one (B, N, ...) array")
     first = np.argmax(bad, axis=1)
     return np.where(bad.any(axis=1), t[first], np.inf)
+
+
+def kept_runs(chunk, r) -> dict:
+    """``{seed: run}``: the runs of ``chunk.keep`` out of the chunk's batch ``r`` (a ``SimResult``), each copied so
+    that it does not hold the chunk's batch alive (a view would); the scenario is shared, not copied (D39)."""
+    return {seed: copy.deepcopy(r.run(i), {id(r.scenario): r.scenario}) for seed, i in zip(chunk.keep, chunk.keep_positions)}
 
 
 def divergence_text(name: str, diverged) -> str:

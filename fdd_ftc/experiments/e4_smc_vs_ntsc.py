@@ -32,7 +32,6 @@ first ``--log-seeds`` runs (recording, figures) come back whole. Controller cont
 
 from __future__ import annotations
 
-import copy
 from functools import partial
 
 import numpy as np
@@ -53,7 +52,7 @@ from ..recording import Recording
 from ..reports import Table, summarise
 from ..sim_views import fault_events
 from ..scenario import Scenario
-from .common import CHATTER_FREE, CHATTERS, COLORS, E3_Q, E3_R, diverged_at, divergence_text, log_arm, log_more_runs, ntsc_gains
+from .common import CHATTER_FREE, CHATTERS, COLORS, E3_Q, E3_R, diverged_at, divergence_text, kept_runs, log_arm, log_more_runs, ntsc_gains
 from .registry import ExperimentResult, RunContext, experiment
 
 PROFILES = {"quick": dict(horizon=5.0, seeds=2), "paper": dict(horizon=20.0, seeds=20)}
@@ -132,8 +131,7 @@ def run_metrics(r: SimResult) -> dict:
 def case_chunk(chunk, *, case: str, controller: str, horizon: float, seeds: tuple, gains: NTSCGains):
     """One chunk of one (case, controller)'s seeds: ``(metrics, kept)`` for ``fdd_ftc.montecarlo`` (:func:`run_metrics`)."""
     r = _simulate_case(case, controller, horizon, seeds, gains, runs=chunk.seeds)
-    kept = {seed: copy.deepcopy(r.run(i)) for seed, i in zip(chunk.keep, chunk.keep_positions)}  # a view holds the chunk
-    return run_metrics(r), kept
+    return run_metrics(r), kept_runs(chunk, r)
 
 
 def case_monte_carlo(ctx, keys, horizon: float, seeds, gains: NTSCGains, *, size: int | None = None):

@@ -60,7 +60,6 @@ switching), ``tracking/<variant>/e1``, ``control/<variant>/u1``, ``estimate/<var
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from functools import partial
 
@@ -83,7 +82,7 @@ from ..scenario import Scenario
 from ..sim_views import fault_events
 from .common import E5_FILTER as FILTER, E5_FILTER_Q0 as FILTER_Q0, E5_PROFILES as PROFILES
 from .common import e5_filter_settings as filter_settings, e5_scenario as scenario
-from .common import (COLORS, E3_Q, E3_R, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, calibrated_thresholds, diverged_at, divergence_text, log_arm, log_more_runs,
+from .common import (COLORS, E3_Q, E3_R, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, calibrated_thresholds, diverged_at, divergence_text, kept_runs, log_arm, log_more_runs,
                      ntsc_gains, usable_thresholds)
 from .filter_monte_carlo import has_estimator_contenders
 from .registry import ExperimentResult, RunContext, experiment
@@ -218,8 +217,7 @@ def variant_chunk(chunk, *, name: str, sc: Scenario, gains: NTSCGains, filter_re
                   events, startup: float):
     """One chunk of one variant's seeds: ``(metrics, kept)`` for ``fdd_ftc.montecarlo`` (:func:`loop_metrics`)."""
     r = simulate_variant(name, sc, gains, filter_reading, thresholds, seeds=chunk.seeds)
-    kept = {seed: copy.deepcopy(r.run(i)) for seed, i in zip(chunk.keep, chunk.keep_positions)}  # a view holds the chunk
-    return loop_metrics(r, wins, events, startup), kept
+    return loop_metrics(r, wins, events, startup), kept_runs(chunk, r)
 
 
 def kept_seeds(ctx, seeds, names) -> dict:
