@@ -5,7 +5,8 @@ Two levels, as tests/test_experiment_chunks.py for E1-E3. (1) E5's reduced Monte
 E5 computed before it streamed (``simulate_variant`` over every seed, then ``window_metrics`` / ``diverged_at`` /
 ``event_metrics`` / ``false_alarm_time`` on the batch), and chunks of one seed give them bit for bit too. (2) The whole
 experiment (quick profile, SPEC §3's untuned gains, 3 seeds, all recorded) in chunks of 2 seeds against one chunk:
-tables, claims and the recording the same. E4 the same way, on a short horizon at level (1).
+tables, claims and the recording the same. E4 the same way, on a short horizon at level (1); E8 too (its parts: the
+two recorded runs with the paper's filters, the two controllers, the three closed loops), level (1) on a 0.6 s horizon.
 """
 
 import importlib.util
@@ -22,6 +23,13 @@ from fdd_ftc.experiments import RunContext, run_experiment
 from fdd_ftc.control import metrics as M
 from fdd_ftc.experiments import e4_smc_vs_ntsc as e4
 from fdd_ftc.experiments import e5_active_ftc as e5
+from fdd_ftc.experiments import e8_ur5 as e8
+from fdd_ftc.control.computed_torque import ComputedTorque
+from fdd_ftc.control.ftc import FaultTolerant
+from fdd_ftc.control.ntsc import NTSC
+from fdd_ftc.estimation.decision import ThresholdDecision
+from fdd_ftc.estimation.run import run_filter
+from fdd_ftc.loop import simulate
 from fdd_ftc.experiments.common import E5_PROFILES, diverged_at
 
 _spec = importlib.util.spec_from_file_location("rrd_equal", Path(__file__).parents[1] / "tools" / "rrd_equal.py")
@@ -187,3 +195,84 @@ def test_e4_chunks_of_one_seed_equal_one_chunk(e4_one_chunk):
 def test_e4_in_chunks_equals_one_chunk(tmp_path, monkeypatch, gains):
     outs = _run_sized(monkeypatch, e4, "e4", (2, None), tmp_path, gains)
     _same_outputs("e4", outs[2], outs[None])
+
+
+# -- E8 ------------------------------------------------------------------------------------------------------
+
+E8_HORIZON = 0.6  # s: both faults (from 0.3 H and 0.5 H) inside
+E8_TH = {"aekf": (0.1,) * 6, "a_aekf": (0.1,) * 6}
+
+
+def _e8_mc(size):
+    sc = e8.e8_scenario(E8_HORIZON, SEEDS)
+    t = sc.times()
+    u_ref = sc.arm.inverse_dynamics(*sc.reference.sample(t))
+    u_ref_tv = M.chattering_index(u_ref[t >= e8.STARTUP * E8_HORIZON])
+    ctx = RunContext(profile="quick", contenders=())
+    return e8.e8_monte_carlo(ctx, E8_HORIZON, SEEDS, E8_TH, NTSCGains(), u_ref_tv, size=size), (sc, u_ref_tv)
+
+
+@pytest.fixture(scope="module")
+def e8_one_chunk():
+    return _e8_mc(len(SEEDS))
+
+
+def test_e8_one_chunk_is_the_one_batch_computation(e8_one_chunk):
+    """What E8 computed before it streamed, for the faulty record and a closed loop: every seed in one simulate call."""
+    (records, parts), (sc, _) = e8_one_chunk
+    rec = simulate(sc, ComputedTorque(arm=sc.arm))
+    assert records["fdd"].seeds == SEEDS[:1] and np.array_equal(records["fdd"].x, rec.x[:1])
+    assert records["estimation"] is None  # no estimator contender: nothing of the fault-free record is kept
+    for f in ("aekf", "a_aekf"):
+        res = run_filter(e8._filter(f, sc, {}).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
+        flags, m = e8.fdd_metrics(sc, rec, res.rho_hat, E8_TH[f])
+        red = parts["fdd"][f]
+        assert np.array_equal(red.diverged_at, res.diverged_at) and np.array_equal(red.rho_hat, res.rho_hat)
+        assert np.array_equal(red.kept, flags[:1])
+        for k, v in m.items():
+            if k != "labels":
+                assert np.array_equal(red.m[k], v, equal_nan=True), (f, k)
+    c = NTSC(gains=NTSCGains(), arm=sc.arm)
+    r = simulate(sc, FaultTolerant(c), estimator=e8._filter("a_aekf", sc, {}).build(),
+                 decision=ThresholdDecision(E8_TH["a_aekf"], n_actuators=sc.n), feedback="estimate")
+    red = parts["ftc/ntsc_ftc"][""]
+    assert np.array_equal(red.diverged_at, r.diverged_at) and np.array_equal(red.kept.x, r.x[:1])
+    for lab, v in e8._windows_rmse(r, E8_HORIZON).items():
+        assert np.array_equal(red.m[lab], v), lab
+
+
+def test_e8_chunks_of_one_seed_equal_one_chunk(e8_one_chunk):
+    (records, parts), _ = _e8_mc(1)
+    (orecords, oparts), _ = e8_one_chunk
+    assert records.keys() == orecords.keys() and parts.keys() == oparts.keys()
+    assert np.array_equal(records["fdd"].x, orecords["fdd"].x) and np.array_equal(records["fdd"].y, orecords["fdd"].y)
+    for p in parts:
+        assert parts[p].keys() == oparts[p].keys(), p
+        for f, red in parts[p].items():
+            o = oparts[p][f]
+            assert np.array_equal(red.diverged_at, o.diverged_at), (p, f)
+            assert red.m.keys() == o.m.keys(), (p, f)
+            for k in red.m:
+                assert np.array_equal(red.m[k], o.m[k], equal_nan=True), (p, f, k)
+            if isinstance(o.kept, np.ndarray):  # an FDD filter's flags of seed 0
+                assert np.array_equal(red.kept, o.kept)
+            elif o.kept is not None:  # a closed loop's run of seed 0
+                assert red.kept.seeds == o.kept.seeds == SEEDS[:1]
+                for name in ("x", "u_applied", "x_hat", "rho_hat", "flags"):
+                    a, b = getattr(o.kept, name, None), getattr(red.kept, name, None)
+                    assert (a is None and b is None) or np.array_equal(a, b), (p, name)
+
+
+def test_e8_kept_seeds(monkeypatch):
+    """Seed 0 of the faulty record and the loops (recording, figure); every run of both records for an estimator
+    contender, which filters them all (D38/D39)."""
+    ctx = RunContext(profile="quick", contenders=())
+    assert e8.kept_seeds(ctx, [0, 1, 2]) == {p: (0,) if p == "fdd" or p.startswith("ftc/") else () for p in e8.PARTS}
+    monkeypatch.setattr(e8, "has_estimator_contenders", lambda ctx: True)
+    keep = e8.kept_seeds(ctx, [0, 1, 2])
+    assert keep["estimation"] == keep["fdd"] == (0, 1, 2) and keep["ftc/ntsc"] == (0,) and keep["control/smc"] == ()
+
+
+def test_e8_in_chunks_equals_one_chunk(tmp_path, monkeypatch, gains):
+    outs = _run_sized(monkeypatch, e8, "e8", (2, None), tmp_path, gains)
+    _same_outputs("e8", outs[2], outs[None])

@@ -37,6 +37,11 @@ Contenders (issue 16, `run_contenders` below, D36, D37): estimator contenders on
 (rows in ``e8_estimation``, ``e8_fdd``, their D12 thresholds in ``e8_setup``), controller contenders in the control
 part (``e8_control``); a contender that cannot run on the UR5 is its rows' error text.
 
+Monte Carlo (D39): each part's seeds run in chunks (``fdd_ftc.montecarlo.monte_carlo_groups``, one task per part and
+chunk on the active backend: the two records with the paper's filters, SMC and NTSC, the three loops), each reduced to
+its per-seed metrics, divergence times and the filters' ρ̂; only seed 0 of the faulty record and of the loops comes
+back whole (recording, figure), and every run of both records when an estimator contender filters them.
+
 Recording ``e8.rrd``: ``arm/<variant>`` the arm in 3-D (base, joint origins and tool0 from pinocchio's
 forward kinematics as a line strip, 50 Hz; ``arm/reference`` on θd), ``fault/true/rho<i>``,
 ``fdd/<filter>/rho_hat<i>``, ``fdd/<filter>/flag<i>`` (also of a fault-estimating contender), ``tracking/<variant>/e<i>``, ``control/<variant>/u<i>``
@@ -47,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -72,13 +78,15 @@ from ..estimation.evaluation import paired_lower
 from ..estimation.fdd_metrics import event_metrics, events_from_scenario, false_alarm_time, rho_rmse_steady
 from ..estimation.run import run_filter
 from ..figures import arm_fdd_ftc
-from ..loop import simulate
+from ..loop import concat_results, simulate
+from ..montecarlo import monte_carlo_groups
 from ..paper_scenarios import ASSUMED_COVARIANCE, E3_TRUE_Q, E3_TRUE_R
 from ..recording import Recording
 from ..reference import Reference
 from ..reports import Table, summarise
 from ..scenario import Fault
-from .common import ALPHA, CHATTER_FREE, CHATTERS, COLORS, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, divergence_text
+from .common import ALPHA, CHATTER_FREE, CHATTERS, COLORS, FAULT_RMSE_RATIO, IDEAL_RMSE_RATIO, TRACK_RMSE, divergence_text, kept_runs
+from .filter_monte_carlo import has_estimator_contenders
 from .registry import ExperimentResult, RunContext, experiment
 
 ROBOT = "ur5"
@@ -114,10 +122,11 @@ def feasibility(sc: ArmScenario) -> np.ndarray:
     return np.abs(sc.arm.inverse_dynamics(q, dq, ddq)).max(axis=0) / sc.tau_max
 
 
-def _filter(name: str, sc: ArmScenario, ctx) -> FilterConfig:
+def _filter(name: str, sc: ArmScenario, reading: dict) -> FilterConfig:
+    """E8's filter ``name``; ``reading``: the filter settings a non-literal reading changes."""
     n = sc.n
     x0 = tuple(sc.x_hat0) + ((0.0,) * n if name in ("aekf", "a_aekf") else ())
-    return FilterConfig(name=name, Te=sc.Te, arm=sc.arm, x0=x0, **{**FILTER_SETTINGS, **ctx.reading.overrides("filter")})
+    return FilterConfig(name=name, Te=sc.Te, arm=sc.arm, x0=x0, **{**FILTER_SETTINGS, **reading})
 
 
 def _mask(t, H, lo, hi):
@@ -135,15 +144,6 @@ def state_rmse(x_hat: np.ndarray, rec, H: float) -> np.ndarray:
     return np.sqrt(np.mean(err**2, axis=1))
 
 
-def _estimation(ctx, sc_free, seeds, rec_free):
-    out, rmse = {}, {}
-    for name in ("ekf", "a_ekf"):
-        res = run_filter(_filter(name, sc_free, ctx).build(), rec_free.u_applied, rec_free.y, Te=sc_free.Te, t=rec_free.t)
-        rmse[name] = state_rmse(res.x_hat, rec_free, sc_free.horizon)
-        out[name] = res
-    return out, rmse
-
-
 def fdd_metrics(sc, rec, rho_hat, thresholds) -> tuple[np.ndarray, dict]:
     """``(flags, metrics)`` of one fault estimate ρ̂ (S, N, n) on the faulty record at ``thresholds`` (Eq. 20)."""
     H, t = sc.horizon, rec.t
@@ -154,15 +154,6 @@ def fdd_metrics(sc, rec, rho_hat, thresholds) -> tuple[np.ndarray, dict]:
     m["rho_rmse"] = rho_rmse_steady(t, rho_hat, rec.rho, startup=STARTUP * H, settle=0.05 * H)
     m["labels"] = [e.label for e in events]
     return flags, m
-
-
-def _fdd(ctx, sc, seeds, rec, thresholds):
-    out = {}
-    for name in ("aekf", "a_aekf"):
-        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
-        flags, m = fdd_metrics(sc, rec, res.rho_hat, thresholds[name])
-        out[name] = (res, flags, m)
-    return out
 
 
 def calibrated(t, rho_hat, name: str, horizon: float) -> tuple[float, ...]:
@@ -179,7 +170,7 @@ def _calibrate(ctx, prof, horizon):
     rec = simulate(sc, ComputedTorque(arm=sc.arm))
     out = {}
     for name in ("aekf", "a_aekf"):
-        res = run_filter(_filter(name, sc, ctx).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
+        res = run_filter(_filter(name, sc, ctx.reading.overrides("filter")).build(), rec.u_applied, rec.y, Te=sc.Te, t=rec.t)
         out[name] = calibrated(rec.t, res.rho_hat, name, horizon)
     return out, cal_seeds, (sc, rec)
 
@@ -194,6 +185,99 @@ def _windows_rmse(res, H) -> dict:
     return {lab: M.rmse(e[:, _mask(res.t, H, lo, hi)]) for lo, hi, lab in WINDOWS}
 
 
+# -- Monte Carlo in chunks (D39) -------------------------------------------------------------------------------
+
+# The parts' Monte Carlos, one group each: the two recorded computed-torque runs with the paper's filters on them,
+# the two controllers and the three closed loops.
+PARTS = ("estimation", "fdd", "control/smc", "control/ntsc", "ftc/ntsc", "ftc/ntsc_ftc", "ftc/ntsc_ftc_ideal")
+# Measured (tracemalloc peak of part_chunk, 2 s, 2 and 4 seeds): 1598 and 1535 bytes per seed and sample for fdd (the
+# record, both augmented filters' outputs, ρ̂ and flags), 1144 and 1102 for estimation, 769 and 603 for ftc/ntsc_ftc,
+# 470 and 398 for control/ntsc; one size for all parts, from the largest; 2000 leaves a margin (as E4's and E5's).
+BYTES_PER_SEED_SAMPLE = 2000
+
+
+@dataclass(frozen=True)
+class Reduced:
+    """One filter's or controller's E8 Monte Carlo reduced to what E8 reads (D39); arrays have a first axis over the
+    seeds."""
+
+    diverged_at: np.ndarray  # (S,): the filter's or the run's divergence time, inf if never
+    m: dict  # metric -> (S, ...): state RMSE; FDD metrics and every seed's ρ̂; control measures; RMSE per window
+    kept: object = None  # the kept runs in seed order: a SimResult (closed loop) or the decision flags (FDD filter)
+
+    @property
+    def rho_hat(self):
+        return self.m.get("rho_hat")
+
+
+def part_chunk(chunk, *, part: str, horizon: float, reading: dict, thresholds: dict, ntsc: NTSCGains, u_ref_tv):
+    """One chunk of one E8 part's seeds (:data:`PARTS`): ``(metrics, kept)`` for ``fdd_ftc.montecarlo``, the metrics
+    ``{(filter or "", name): (B, ...)}``, the kept runs the chunk's SimResult runs (with the flags of each FDD filter)."""
+    kind, _, name = part.partition("/")
+    sc = e8_scenario(horizon, chunk.seeds, faults=kind != "estimation" and kind != "control")
+    m, arm = {}, sc.arm
+    if kind in ("estimation", "fdd"):  # the recorded runs under computed torque, filtered by the paper's filters
+        r, flags = simulate(sc, ComputedTorque(arm=arm)), {}
+        for f in ("ekf", "a_ekf") if kind == "estimation" else ("aekf", "a_aekf"):
+            res = run_filter(_filter(f, sc, reading).build(), r.u_applied, r.y, Te=sc.Te, t=r.t)
+            m[(f, "gone")] = res.diverged_at
+            if kind == "estimation":
+                m[(f, "rmse")] = state_rmse(res.x_hat, r, horizon)
+                continue
+            flags[f], fm = fdd_metrics(sc, r, res.rho_hat, thresholds[f])
+            m.update({(f, k): v for k, v in fm.items() if k != "labels"})
+            m[(f, "rho_hat")] = res.rho_hat  # every seed's: the figure orders its lines by their spread
+        kept = {s: (run, {f: v[i : i + 1].copy() for f, v in flags.items()})
+                for (s, run), i in zip(kept_runs(chunk, r).items(), chunk.keep_positions)}
+        return m, kept
+    if kind == "control":
+        r = simulate(sc, SMC(gains=SMCGains(), arm=arm) if name == "smc" else NTSC(gains=ntsc, arm=arm))
+        m[("", "rmse")], m[("", "tv")] = control_measures(r, horizon, u_ref_tv)
+    elif name == "ntsc_ftc_ideal":
+        r = simulate(sc, TrueFault(FaultTolerant(NTSC(gains=ntsc, arm=arm)), sc.rho))
+    else:
+        c = NTSC(gains=ntsc, arm=arm)
+        r = simulate(sc, FaultTolerant(c) if name == "ntsc_ftc" else c, estimator=_filter("a_aekf", sc, reading).build(),
+                     decision=ThresholdDecision(thresholds["a_aekf"], n_actuators=sc.n), feedback="estimate")
+    if kind == "ftc":
+        m.update({("", lab): v for lab, v in _windows_rmse(r, horizon).items()})
+    m[("", "gone")] = r.diverged_at
+    return m, kept_runs(chunk, r)
+
+
+def kept_seeds(ctx, seeds) -> dict:
+    """``{part: seeds kept whole}``: the first seed of the faulty record and of the closed loops (the recording and
+    the figure read run 0); every seed of both records when an estimator contender filters them (D38/D39)."""
+    every = has_estimator_contenders(ctx)
+    return {p: tuple(seeds) if every and p in ("estimation", "fdd") else
+            tuple(seeds[:1]) if p == "fdd" or p.startswith("ftc/") else () for p in PARTS}
+
+
+def e8_monte_carlo(ctx, horizon: float, seeds, thresholds: dict, ntsc: NTSCGains, u_ref_tv, *, size: int | None = None):
+    """Every part of :data:`PARTS` over ``seeds`` in chunks, one task per (part, chunk) on the active backend (D39);
+    ``size``: seeds per chunk (results do not depend on it). Returns ``(records, parts)``: the kept runs of the two
+    records ``{"estimation" | "fdd": SimResult or None}`` and ``{part: {filter or "": Reduced}}``."""
+    keep = kept_seeds(ctx, seeds)
+    fns = {p: partial(part_chunk, part=p, horizon=horizon, reading=dict(ctx.reading.overrides("filter")),
+                      thresholds=dict(thresholds), ntsc=ntsc, u_ref_tv=u_ref_tv) for p in PARTS}
+    samples = e8_scenario(horizon, seeds[:1]).n_steps + 1
+    out = monte_carlo_groups(fns, seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * samples), keep=keep, jobs=ctx.jobs,
+                             size=size)
+    records, parts = {}, {}
+    for p, mc in out.items():
+        runs = [mc.kept[s] for s in keep[p]]
+        flags = {}
+        if p in ("estimation", "fdd"):
+            records[p] = concat_results([r for r, _ in runs]) if runs else None
+            flags = {f: np.concatenate([fl[f] for _, fl in runs]) for f in (runs[0][1] if runs else ())}
+        per = {}
+        for (f, k), v in mc.metrics.items():
+            per.setdefault(f, {})[k] = v
+        loop = concat_results(runs) if runs and p.startswith("ftc/") else None
+        parts[p] = {f: Reduced(v.pop("gone"), v, flags.get(f, loop)) for f, v in per.items()}
+    return records, parts
+
+
 # -- the experiment ------------------------------------------------------------------------------------------
 
 
@@ -204,37 +288,26 @@ def run(ctx: RunContext) -> ExperimentResult:
     seeds = ctx.seed_list(prof["seeds"])
     sc = e8_scenario(H, seeds)
     sc_free = e8_scenario(H, seeds, faults=False)
-    n = sc.n
     share = feasibility(sc)
     if np.any(share > FEASIBLE_SHARE):
         raise RuntimeError(f"e8 set-up: the exact-tracking torque reaches {share.max():.0%} of a limit (> {FEASIBLE_SHARE:.0%})")
-    arm = sc.arm
     ntsc_gains, smc_gains = _ntsc_gains(ctx), SMCGains()
-
-    # recorded runs under computed torque on the true state (D23), fault-free and faulty
-    ct = ComputedTorque(arm=arm)
-    rec_free = simulate(sc_free, ct)
-    rec_fault = simulate(sc, ct)
-    est, est_rmse = _estimation(ctx, sc_free, seeds, rec_free)
     thresholds, cal_seeds, cal_run = _calibrate(ctx, prof, H)
-    fdd = _fdd(ctx, sc, seeds, rec_fault, thresholds)
+    t = sc.times()
+    q, dq, ddq = sc.reference.sample(t)
+    u_ref_tv = M.chattering_index(sc.arm.inverse_dynamics(q, dq, ddq)[t >= STARTUP * H])  # the exact-tracking torque's
 
-    # control: SMC vs NTSC on the true state, fault-free
-    ctrl = {"smc": simulate(sc_free, SMC(gains=smc_gains, arm=arm)),
-            "ntsc": simulate(sc_free, NTSC(gains=ntsc_gains, arm=arm))}
-    q, dq, ddq = sc.reference.sample(rec_free.t)
-    u_ref = arm.inverse_dynamics(q, dq, ddq)  # the torque that tracks θd exactly
-    after = rec_free.t >= STARTUP * H
-    u_ref_tv = M.chattering_index(u_ref[after])
-
-    # closed loop with the A-AEKF and the decision in the loop
-    decision = ThresholdDecision(thresholds["a_aekf"], n_actuators=n)
-    loop = {}
-    for v in ("ntsc", "ntsc_ftc"):
-        c = NTSC(gains=ntsc_gains, arm=arm)
-        loop[v] = simulate(sc, FaultTolerant(c) if v == "ntsc_ftc" else c, estimator=_filter("a_aekf", sc, ctx).build(),
-                           decision=decision, feedback="estimate")
-    loop["ntsc_ftc_ideal"] = simulate(sc, TrueFault(FaultTolerant(NTSC(gains=ntsc_gains, arm=arm)), sc.rho))
+    # every part's seeds in chunks (D39, "E8 the same way"): computed torque on the true state (D23), fault-free and faulty, with the
+    # paper's filters on the records; SMC vs NTSC on the true state, fault-free; the closed loops with the A-AEKF and
+    # the decision in the loop (and the ideal one)
+    records, parts = e8_monte_carlo(ctx, H, seeds, thresholds, ntsc_gains, u_ref_tv)
+    rec_free, rec_fault = records["estimation"], records["fdd"]  # seed 0 (all with estimator contenders)
+    est = parts["estimation"]
+    est_rmse = {f: r.m["rmse"] for f, r in est.items()}
+    labels = [e.label for e in events_from_scenario(sc)]
+    fdd = {f: (r, r.kept, {**{k: v for k, v in r.m.items() if k != "rho_hat"}, "labels": labels}) for f, r in parts["fdd"].items()}
+    ctrl = {c: parts[f"control/{c}"][""] for c in ("smc", "ntsc")}
+    loop = {v: parts[f"ftc/{v}"][""] for v in ("ntsc", "ntsc_ftc", "ntsc_ftc_ideal")}
 
     tables = _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv, loop, ntsc_gains, smc_gains)
     claims = _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop)
@@ -242,9 +315,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     cont = run_contenders(ctx, sc, sc_free, rec_free, rec_fault, cal_run, est_rmse, fdd, ctrl, u_ref_tv)
     tables = cont.tables(tables)
     path = ctx.rrd_path("e8")
-    _record(ctx, path, sc, rec_fault, fdd, loop, cont.fdd)
+    runs = {v: r.kept for v, r in loop.items()}  # seed 0's
+    _record(ctx, path, sc, rec_fault, fdd, runs, cont.fdd)
     figures = {} if ctx.study else {"e8_ur5": arm_fdd_ftc(rec_fault.t, rec_fault.rho, {k: r.rho_hat for k, (r, _, _) in fdd.items()},
-                                                         thresholds, loop, sc.faults, seed=int(seeds[0]))}
+                                                         thresholds, runs, sc.faults, seed=int(seeds[0]))}
     return ExperimentResult(tables=tables, claims=claims, recordings=[path], seeds=seeds, figures=figures,
                             inputs={"arm": f"{ROBOT} (example-robot-data URDF through pinocchio)",
                                     "calibration seeds": ", ".join(map(str, cal_seeds))}, contenders=cont.findings)
@@ -296,11 +370,10 @@ def _tables(sc, share, thresholds, cal_seeds, est, est_rmse, fdd, ctrl, u_ref_tv
     })
     rows = [row for name in ("ekf", "a_ekf") for row in estimation_rows(name, labels, est_rmse[name], est[name].diverged_at)]
     rows_fdd = [row for name, (res, flags, m) in fdd.items() for row in fdd_rows(name, n, m, res.diverged_at)]
-    rows_c = [row for c, r in ctrl.items() for row in control_rows(c, n, *control_measures(r, H, u_ref_tv), r.diverged_at)]
+    rows_c = [row for c, r in ctrl.items() for row in control_rows(c, n, r.m["rmse"], r.m["tv"], r.diverged_at)]
     rows_l = []
     for v, r in loop.items():
-        wr = _windows_rmse(r, H)
-        for lab, val in wr.items():
+        for lab, val in r.m.items():
             for j in range(n):
                 rows_l.append({"variant": v, "window": lab, "joint": j + 1, **summarise(val[:, j], r.diverged_at)})
     gains = (f"Gains (SPEC §3, unchanged, D30): SMC λ = {float(smc_gains.lam)}, k = {float(smc_gains.k)}; NTSC β = "
@@ -372,7 +445,7 @@ def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
     # control (E4's criteria)
     rm, tv = {}, {}
     for c, r in ctrl.items():
-        rm[c], tv[c] = control_measures(r, H, u_ref_tv)
+        rm[c], tv[c] = r.m["rmse"], r.m["tv"]
     claims.append(Claim(
         "e8-ntsc-vs-smc", "UR5: NTSC tracks more accurately than SMC and is chattering-free where SMC chatters (E4's claims)",
         {"ntsc": Measurement(rm["ntsc"].mean(0), "NTSC mean RMSE after the start-up", "rad"),
@@ -384,7 +457,7 @@ def _claims(sc, est_rmse, fdd, ctrl, u_ref_tv, loop) -> list[Claim]:
         "RMSE after the start-up per joint: NTSC {ntsc} vs SMC {smc} rad; torque TV / u_ref's: NTSC {ntsc_tv_mean}, SMC {smc_tv_mean}",
     ))
     # closed-loop FTC (E5's criteria)
-    wr = {v: _windows_rmse(r, H) for v, r in loop.items()}
+    wr = {v: r.m for v, r in loop.items()}
     keys = [lab for _, _, lab in WINDOWS]
     pre, faulty = keys[0], keys[1:]
     mean = lambda v, k: wr[v][k].mean(0)
@@ -623,7 +696,7 @@ def _findings(cont: E8Contenders, sc, est_rmse, fdd, ctrl, u_ref_tv) -> list[Fin
                            {f: fdd[f][2]["rho_rmse"][:, j] for f in ("aekf", "a_aekf")})
         if np.isfinite(r.diverged_at).any():
             out += status_findings("e8", "e8-fdd", {name: r.status})
-    paper = {c: control_measures(r, sc.horizon, u_ref_tv) for c, r in ctrl.items()}
+    paper = {c: (r.m["rmse"], r.m["tv"]) for c, r in ctrl.items()}
     for name, r in cont.ctrl.items():
         if isinstance(r, str):
             out += status_findings("e8", "e8-ntsc-vs-smc", {name: r})
