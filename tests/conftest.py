@@ -1,3 +1,4 @@
+import json
 import os
 import shutil
 import subprocess
@@ -36,6 +37,15 @@ def fdd_ftc_cli():
         )
 
     return run
+
+
+@pytest.fixture(scope="session")
+def gains(tmp_path_factory):
+    """A ``--gains`` file with SPEC §3's untuned NTSC gains, so E4/E5 tests need no E7 tuning run."""
+    path = tmp_path_factory.mktemp("gains") / "gains.json"
+    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3},
+                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
+    return path
 
 
 @pytest.fixture(scope="session")

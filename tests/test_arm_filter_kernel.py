@@ -17,13 +17,11 @@ from fdd_ftc.arm import AnalyticArm, load
 from fdd_ftc.estimation.ekf import FilterConfig
 from fdd_ftc.kernels.ekf_step import _spd_inverse
 from fdd_ftc.params import ArmParams
+from stepwise_filters import compare_stepwise
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="FDD_FTC_NO_NUMBA=1: no compiled path to compare")
 
 B, STEPS = 3, 80
-STATE = ("x", "P", "Q", "R", "innovation", "nis", "guard_r", "guard_q", "guard_r_count", "guard_q_count", "updates",
-         "diverged_k")
-N_FLOAT = 6  # STATE[:N_FLOAT] are compared to round-off, the rest exactly
 
 
 @pytest.fixture(scope="module")
@@ -43,31 +41,6 @@ def _inputs(n, seed=0, steps=STEPS, batch=B):
     return u, y
 
 
-def _compare_stepwise(fast, ref, u, y):
-    """Before each step the reference takes the compiled filter's state (round-off cannot grow); returns the
-    number of guard uses seen."""
-    fast.reset(u.shape[1])
-    ref.reset(u.shape[1])
-    guarded = 0
-    for k in range(u.shape[0]):
-        for attr in STATE:
-            setattr(ref, attr, getattr(fast, attr).copy())
-        ref.k = fast.k
-        fast.step(u[k], y[k])
-        ref.step_reference(u[k], y[k])
-        for attr in STATE[:N_FLOAT]:
-            a, b = getattr(fast, attr), getattr(ref, attr)
-            finite = np.isfinite(b)
-            assert np.array_equal(finite, np.isfinite(a)), f"{attr} at step {k}: non-finite entries differ"
-            group = ("P", "Q", "R") if attr in ("P", "Q", "R") else (attr,)  # as tests/test_kernels_ekf.py
-            scale = max(float(np.nanmax(np.abs(getattr(ref, g)), initial=0.0)) for g in group)
-            np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale, err_msg=f"{attr} at step {k}")
-        for attr in STATE[N_FLOAT:]:
-            np.testing.assert_array_equal(getattr(fast, attr), getattr(ref, attr), err_msg=f"{attr} at step {k}")
-        guarded += int(fast.guard_r.sum() + fast.guard_q.sum())
-    return guarded
-
-
 CASES = [("ekf", "printed", "full"), ("aekf", "printed", "full"), ("a_ekf", "printed", "full"),
          ("a_aekf", "printed", "full"), ("a_aekf", "biased", "full"), ("a_aekf", "eig_clip", "full"),
          ("a_aekf", "forgetting_max", "diagonal"), ("a_aekf", "printed", "velocity"), ("a_ekf", "off", "full")]
@@ -79,7 +52,7 @@ def test_ur5_compiled_step_matches_numpy_reference(ur5, name, guard, q_shape):
     cfg = FilterConfig(name=name, arm=ur5, Q0=1e-6, R0=1e-4, guard=guard, q_shape=q_shape)
     fast, ref = cfg.build(), cfg.build()
     assert fast._kernel is not None and fast._kernel["arm"] is ur5  # the compiled n-joint path is the one tested
-    guarded = _compare_stepwise(fast, ref, u, y)
+    guarded = compare_stepwise(fast, ref, u, y)
     if name.startswith("a_") and guard != "off":
         assert guarded > 0, "the guard never fired: the comparison did not exercise it"
     if guard != "off":  # the dropouts of run 1 were filtered (predict only), not lost to a divergence

@@ -1,6 +1,5 @@
 """Issue 16: a controller contender runs in E4's cases beside SMC and NTSC; a broken one is reported, not fatal."""
 
-import json
 
 import numpy as np
 import pandas as pd
@@ -25,14 +24,6 @@ class Breaks:
 
     def controller(self, arm, Te):
         raise RuntimeError("no controller today")
-
-
-@pytest.fixture(scope="module")
-def gains(tmp_path_factory):
-    path = tmp_path_factory.mktemp("gains") / "gains.json"  # SPEC §3's untuned gains: no E7 tuning run needed here
-    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3},
-                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
-    return path
 
 
 @pytest.fixture(scope="module")

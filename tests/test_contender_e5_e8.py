@@ -1,6 +1,5 @@
 """Issue 16: contenders in E5's ROC table and figure, and on the UR5 in E8 (estimators, controllers, broken ones)."""
 
-import json
 
 import numpy as np
 import pandas as pd
@@ -76,14 +75,6 @@ def _csv(out, name):
 
 def _rows(t, col, name, drop=("contender status",)):
     return t[t[col] == name].drop(columns=[col, *[c for c in drop if c in t]]).reset_index(drop=True)
-
-
-@pytest.fixture(scope="module")
-def gains(tmp_path_factory):
-    path = tmp_path_factory.mktemp("gains") / "gains.json"  # SPEC §3's untuned gains: no E7 tuning run
-    path.write_text(json.dumps({"ntsc": {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3},
-                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
-    return path
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ two recorded runs with the paper's filters, the two controllers, the three close
 """
 
 import importlib.util
-import json
 from pathlib import Path
 
 import numpy as np
@@ -36,20 +35,12 @@ _spec = importlib.util.spec_from_file_location("rrd_equal", Path(__file__).paren
 rrd_equal = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rrd_equal)
 
-UNTUNED = {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3}  # SPEC §3's untuned gains: no E7 tuning run
+UNTUNED = {"beta": 5.0, "mu": 0.05, "p": 5, "q": 3}  # SPEC §3's untuned gains (the conftest gains file holds the same)
 GAINS = NTSCGains(**UNTUNED)
 SEEDS = (0, 1, 2)
 PROF = E5_PROFILES["quick"]
 NAMES = ("ntsc", "ntsc_ftc")  # one variant without FDD, one with (ρ̂, flags, the ROC's scores)
 THRESHOLDS = {"a_aekf": PAPER_THRESHOLDS}
-
-
-@pytest.fixture(scope="module")
-def gains(tmp_path_factory):
-    path = tmp_path_factory.mktemp("gains") / "gains.json"
-    path.write_text(json.dumps({"ntsc": UNTUNED,
-                                "provenance": {"experiment": "test", "profile": "quick", "seeds": [0], "commit": "-"}}))
-    return path
 
 
 def _e5_mc(size):

@@ -11,6 +11,7 @@ import pytest
 
 from fdd_ftc import kernels
 from fdd_ftc.estimation import make_filter
+from stepwise_filters import compare_stepwise
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="FDD_FTC_NO_NUMBA=1: no compiled path to compare")
 
@@ -26,9 +27,6 @@ def _inputs(seed=0):
     return u, y
 
 
-STATE = ("x", "P", "Q", "R", "innovation", "nis", "guard_r", "guard_q", "guard_r_count", "guard_q_count", "updates",
-         "diverged_k")
-N_FLOAT = 6  # STATE[:N_FLOAT] are compared to round-off, the rest exactly
 GUARDS = ("printed", "biased", "off", "forgetting_abs", "forgetting_max", "eig_clip")
 CASES = (
     [("ekf", "printed", "not_pd", "full", "qr"), ("aekf", "printed", "not_pd", "full", "qr"),
@@ -47,27 +45,7 @@ def test_compiled_step_matches_numpy_reference(name, guard, trigger, q_shape, ad
     u, y = _inputs()
     settings = dict(guard=guard, guard_trigger=trigger, q_shape=q_shape, adapt=adapt, Q0=1e-6, R0=1e-4)
     fast, ref = make_filter(name, **settings), make_filter(name, **settings)
-    fast.reset(B)
-    ref.reset(B)
-    guarded = 0
-    for k in range(STEPS):
-        for attr in STATE:
-            setattr(ref, attr, getattr(fast, attr).copy())
-        ref.k = fast.k
-        fast.step(u[k], y[k])
-        ref.step_reference(u[k], y[k])
-        for attr in STATE[:N_FLOAT]:
-            a, b = getattr(fast, attr), getattr(ref, attr)
-            finite = np.isfinite(b)
-            assert np.array_equal(finite, np.isfinite(a)), f"{attr} at step {k}: non-finite entries differ"
-            # relative to the array's largest entry; Q̂, R̂ are formed from differences of O(P) terms
-            # (U_Q = K ξ ξᵀ Kᵀ + P⁺ − F P⁺ Fᵀ), so the covariances share the scale of the largest of them
-            group = ("P", "Q", "R") if attr in ("P", "Q", "R") else (attr,)
-            scale = max(float(np.nanmax(np.abs(getattr(ref, g)), initial=0.0)) for g in group)
-            np.testing.assert_allclose(a[finite], b[finite], rtol=0, atol=1e-12 * scale, err_msg=f"{attr} at step {k}")
-        for attr in STATE[N_FLOAT:]:
-            np.testing.assert_array_equal(getattr(fast, attr), getattr(ref, attr), err_msg=f"{attr} at step {k}")
-        guarded += int(fast.guard_r.sum() + fast.guard_q.sum())
+    guarded = compare_stepwise(fast, ref, u, y)
     if name.startswith("a_") and guard != "off":
         assert guarded > 0, "the guard never fired: the comparison did not exercise it"
 
