@@ -19,7 +19,8 @@ installed on the workers; each Dask task first checks that its worker runs the s
 caller (:func:`package_digest`) and refuses otherwise, so a result can always be traced to one commit.
 
 Interrupts (issue 9): worker processes never see Ctrl-C. They are started with SIGINT blocked
-(:func:`sigint_shielded`; the mask is inherited by the child, so no worker prints a ``KeyboardInterrupt``
+(:func:`sigint_shielded`; the mask is inherited by the child, and by the fork server the local workers are
+forked from (D40), and their children, so no worker prints a ``KeyboardInterrupt``
 traceback, even while it is still importing); a SIGINT that arrives meanwhile reaches the caller as soon as
 the workers are up. The caller then cancels what is pending, stops the workers and
 re-raises ``KeyboardInterrupt`` (the CLI turns it into one line and exit 130).
@@ -184,9 +185,31 @@ def _name(fn) -> str:
     return getattr(fn, "__name__", type(fn).__name__)
 
 
+# what the fork server imports once, before it forks a worker (D40): the caller's main module (as spawn runs it in
+# every worker, so that a function defined there unpickles) and every experiment with the package's kernels
+WORKER_PRELOAD = ("__main__", "fdd_ftc.experiments.preload")
+
+
+@cache
+def _worker_context():
+    """The start method of the local workers (D40): a fork server where the platform has one, else spawn.
+
+    The fork server is one process per caller, started (with SIGINT blocked, :func:`sigint_shielded`) by the
+    first pool; it imports ``WORKER_PRELOAD`` once and forks every worker
+    from that single-threaded state. So the workers start as clean as spawned ones (no inherited threads,
+    recordings or caller state) but need not import numpy, scipy and the package again: ~4 s of every
+    worker of every map before.
+    """
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(list(WORKER_PRELOAD))
+    return ctx
+
+
 class LocalPool:
-    """``jobs`` spawned local worker processes (spawned, not forked: they start clean, with no inherited threads
-    or open recordings), one item at a time per worker."""
+    """``jobs`` local worker processes, one item at a time per worker; forked from a clean fork server
+    (:func:`_worker_context`), never from the caller: they start with no inherited threads or open recordings."""
 
     def __init__(self, progress: bool = False):
         self.progress = progress
@@ -202,7 +225,7 @@ class LocalPool:
         if n <= 1:
             yield from map(fn, items)
             return
-        pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint)
+        pool = ProcessPoolExecutor(max_workers=n, mp_context=_worker_context(), initializer=_ignore_sigint)
         given = 0
         try:
             with sigint_shielded({signal.SIGINT, signal.SIGTERM}):  # map() submits every item, starting the workers

@@ -41,17 +41,20 @@ def group_members(pgid: int, *, live_only: bool = True) -> list[int]:
     return out
 
 
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
 def workers_of(pid: int) -> list[int]:
-    """The pool workers among ``pid``'s children (the resource tracker left out)."""
-    found = []
-    for child in group_members(pid):
-        try:
-            cmd = Path(f"/proc/{child}/cmdline").read_bytes()
-        except OSError:
-            continue
-        if b"spawn_main" in cmd and _stat(child) and int(_stat(child)[1]) == pid:
-            found.append(child)
-    return found
+    """The pool workers of ``pid``: the processes its fork server forked (the fork server itself and the
+    resource tracker left out; a forked worker shows the fork server's command line, so it is told by its parent)."""
+    members = group_members(pid)
+    parent = {child: int(st[1]) for child in members if (st := _stat(child))}
+    servers = {c for c in members if parent.get(c) == pid and b"forkserver" in _cmdline(c)}
+    return [c for c in members if parent.get(c) in servers]
 
 
 class Run:

@@ -107,6 +107,29 @@ def test_map_tasks_keeps_task_order_for_any_jobs():
     assert err.value.field == "jobs"
 
 
+def _worker_state(_):
+    import os
+    import sys
+    import threading
+
+    return os.getpid(), os.getppid(), "fdd_ftc.experiments.e4_smc_vs_ntsc" in sys.modules, threading.active_count()
+
+
+def test_local_workers_are_forked_from_one_clean_server_that_imported_the_experiments():
+    """D40: every map's workers are forked from the same fork server (not from this process, not spawned anew),
+    which imported the experiments before forking; a worker runs one thread, as a spawned one would."""
+    import os
+
+    from fdd_ftc.parallel import map_items
+
+    first, second = (list(map_items(_worker_state, range(4), 2)) for _ in range(2))
+    pids = {pid for pid, _, _, _ in first + second}
+    parents = {ppid for _, ppid, _, _ in first + second}
+    assert os.getpid() not in pids | parents and len(parents) == 1
+    assert {pid for pid, _, _, _ in first}.isdisjoint({pid for pid, _, _, _ in second})  # each map its own workers
+    assert all(imported and threads == 1 for _, _, imported, threads in first + second)
+
+
 # -- the loop against a plain per-sample reference --------------------------------------------------------
 
 
