@@ -1,3 +1,4 @@
+import fcntl
 import json
 import os
 import shutil
@@ -79,3 +80,36 @@ def pytest_collection_modifyitems(config, items):
     if len(kept) < len(items):
         config.hook.pytest_deselected(items=[item for item in items if item not in kept])
         items[:] = kept
+
+
+QUICK_SEEDS = 2  # seeds (and logged seeds) of the shared quick reproduction
+
+
+@pytest.fixture(scope="session")
+def quick_reproduction(tmp_path_factory, fdd_ftc_cli):
+    """Every experiment that judges claims (all but the readings study), as ``fdd-ftc reproduce ... --profile quick
+    --seeds 2 --log-seeds 2``, and the report page (`write_overview`), into one folder: run once per test
+    session and shared by the pytest-xdist workers (the first to ask runs it under a file lock, the others wait
+    and read it). Read-only: a test that writes runs into its own folder."""
+    from fdd_ftc.experiments.registry import run_order
+    from fdd_ftc.report_page import write_overview
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the session's folder, above each worker's
+    out, done, failed = base / "quick_reproduction", base / "quick_reproduction.done", base / "quick_reproduction.failed"
+    with open(base / "quick_reproduction.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if failed.exists():
+            pytest.fail(failed.read_text())
+        if not done.exists():
+            ids = [e.id for e in run_order() if e.id != "readings"]  # the readings study writes no claims of its own
+            # one job: the other xdist worker goes on with its tests meanwhile (2 jobs were slower here, D40)
+            run = fdd_ftc_cli("reproduce", *ids, "--profile", "quick", "--seeds", QUICK_SEEDS, "--log-seeds", QUICK_SEEDS,
+                              "--out", out, "--no-progress")
+            if run.returncode != 0:
+                failed.write_text(f"the shared quick reproduction failed: {run.stderr}")
+                pytest.fail(failed.read_text())
+            write_overview(out)
+            done.write_text("\n".join(ids))
+    return out

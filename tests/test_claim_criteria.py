@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from fdd_ftc.claims import NOT_JUDGED, NOT_REPRODUCED, REPRODUCED, claim_from_json, expression
-from fdd_ftc.experiments.registry import run_order
 
 nan = float("nan")
 
@@ -180,18 +179,13 @@ CASES["e8-generalises"] = (_all_pass, {**_all_pass, "e8-fdd-adaptive:a_aekf": [0
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory, fdd_ftc_cli):
-    out = tmp_path_factory.mktemp("quick_all")
-    # every experiment that judges claims; the readings study re-judges these same claims under other readings
-    # (tests/test_readings.py) and writes no claims/*.json of its own, so it is left out to save its minute
-    ids = [e.id for e in run_order() if e.id != "readings"]
-    done = fdd_ftc_cli("reproduce", *ids, "--profile", "quick", "--jobs", "2", "--out", out, "--no-progress")
-    assert done.returncode == 0, done.stderr
+def quick_run(quick_reproduction):
+    """The shared quick run of every experiment that judges claims (tests/conftest.py) and its claims by id."""
     claims = {}
-    for f in sorted((out / "claims").glob("*.json")):
+    for f in sorted((quick_reproduction / "claims").glob("*.json")):
         for i, d in enumerate(json.loads(f.read_text())["claims"]):
             claims[d["id"]] = claim_from_json(d, where=f"{f.name}[{i}]")
-    return out, claims
+    return quick_reproduction, claims
 
 
 @pytest.fixture(scope="module")

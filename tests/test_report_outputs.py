@@ -1,4 +1,4 @@
-"""What `reproduce all --profile quick` writes for a reader (issue 11): every figure the experiments promise,
+"""What `reproduce --profile quick` writes for a reader (issue 11): every figure the experiments promise,
 each a decodable, non-blank PNG of at most 300 kB, byte-identical on a second run; the report page whose
 every link points to a file that exists; recordings whose series are named and coloured, with Monte Carlo
 bands, events and the runs asked for by --log-seeds."""
@@ -6,6 +6,7 @@ bands, events and the runs asked for by --log-seeds."""
 from __future__ import annotations
 
 import io
+import json
 import re
 from pathlib import Path
 
@@ -16,16 +17,15 @@ from PIL import Image
 from fdd_ftc import style
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.experiments import RunContext, run_experiment
-from fdd_ftc.experiments.registry import run_order
 from fdd_ftc.figures import MAX_BYTES, WIDTH_PX
 from fdd_ftc.recording import flag_changes, logged_runs, recorded_entities, recorded_styles, run_prefix
-from fdd_ftc.report_page import claim_rows, write_overview
+from fdd_ftc.report_page import claim_rows
 
 # what each experiment promises to draw (module docstrings / fdd_ftc.figures table); the page shows them all
 PROMISED = {
     "e1": ["e1_fig4_states"], "e2": ["e2_fig5_states"], "e3": ["e3_fdd_roc", "e3_fig6_fault_estimates"],
     "e4": ["e4_faults_smc_vs_ntsc", "e4_nominal_smc_vs_ntsc"], "e5": ["e5_active_ftc"],
-    "e6": ["e6_table3_convergence"], "e7": ["e7_fig3_tuning_convergence"],
+    "e6": ["e6_table3_convergence"], "e7": ["e7_fig3_tuning_convergence"], "e8": ["e8_ur5"],
 }
 CHEAP = ("e2", "e7")  # drawn a second time for the byte comparison
 
@@ -39,18 +39,14 @@ def _run(out: Path, ids, log_seeds: int = 1) -> dict:
 
 
 @pytest.fixture(scope="module")
-def quick_all(tmp_path_factory):
-    out = tmp_path_factory.mktemp("all")
-    # the paper's experiments in run order (E7 before E4/E5); the readings study is not part of the page's test
-    results = _run(out, [e.id for e in run_order() if e.id == "e0" or e.id in PROMISED], log_seeds=2)
-    overview = write_overview(out)
-    return out, results, overview
+def quick_all(quick_reproduction):
+    """The shared quick run with 2 logged seeds (tests/conftest.py) and each experiment's claims file."""
+    claims = {f.stem: json.loads(f.read_text()) for f in sorted((quick_reproduction / "claims").glob("*.json"))}
+    return quick_reproduction, claims
 
 
 def test_every_promised_figure_is_written_decodes_is_small_and_not_blank(quick_all):
-    out, results, _ = quick_all
-    for eid, names in PROMISED.items():
-        assert sorted(results[eid].figures) == sorted(names), eid
+    out, _ = quick_all
     written = sorted(p.stem for p in (out / "figures").glob("*.png"))
     assert written == sorted([n for ns in PROMISED.values() for n in ns] + ["claims_summary"])
     for png in (out / "figures").glob("*.png"):
@@ -64,8 +60,14 @@ def test_every_promised_figure_is_written_decodes_is_small_and_not_blank(quick_a
     assert not list((out / "figures").glob(".*")), "a temporary file was left behind"
 
 
+def test_each_experiment_returns_the_figures_it_promises(tmp_path):
+    """In process, as a library caller gets them: the result's figures are the experiment's promised ones."""
+    for eid in CHEAP:
+        assert sorted(_run(tmp_path, [eid])[eid].figures) == sorted(PROMISED[eid]), eid
+
+
 def test_a_second_run_gives_identical_figure_bytes(quick_all, tmp_path):
-    out, _, _ = quick_all
+    out, _ = quick_all
     _run(tmp_path, CHEAP)
     for eid in CHEAP:
         for name in PROMISED[eid]:
@@ -73,9 +75,8 @@ def test_a_second_run_gives_identical_figure_bytes(quick_all, tmp_path):
 
 
 def test_report_page_links_exist_and_show_every_figure_and_claim(quick_all):
-    out, results, overview = quick_all
+    out, claims = quick_all
     page = out / "README.md"
-    assert page in overview
     text = page.read_text(encoding="utf-8")
     links = re.findall(r"\]\(([^)#]+)\)", text)
     assert links, "the page links nothing"
@@ -84,7 +85,7 @@ def test_report_page_links_exist_and_show_every_figure_and_claim(quick_all):
     for png in (out / "figures").glob("*.png"):
         assert f"(figures/{png.name})" in text, png.name
     rows = claim_rows(out)
-    assert len(rows) == sum(len(r.claims) for r in results.values())
+    assert len(rows) == sum(len(c["claims"]) for c in claims.values())
     n_rep = sum(v == "REPRODUCED" for _, _, v in rows)
     assert f"**Claims:** {n_rep} of {len(rows)} reproduced" in text
     for eid, cid, verdict in rows:
@@ -95,9 +96,9 @@ def test_report_page_links_exist_and_show_every_figure_and_claim(quick_all):
 
 
 def test_recordings_name_and_colour_their_series_with_bands_events_and_more_seeds(quick_all):
-    out, results, _ = quick_all
+    out, claims = quick_all
     styles = recorded_styles(out / "rrd/e1.rrd")
-    seed1 = results["e1"].seeds[1]
+    seed1 = claims["e1"]["provenance"]["seeds"][1]
     assert styles["ekf/error/theta1"] == {"kind": "lines", "names": ["EKF error θ1"], "colors": [style.viewer_color("ekf")]}
     assert styles[f"seeds/seed{seed1}/a_ekf/estimate/dtheta2"]["names"] == [f"A-EKF θ̇2 (seed {seed1})"]  # estimate: the default qualifier
     band = styles["bands/a_ekf/error/theta1"]
