@@ -124,6 +124,7 @@ def monte_carlo(
     jobs: int = 1,
     size: int | None = None,
     in_process: bool = False,
+    held_bytes_per_seed: float = 0.0,
 ) -> MonteCarloResult:
     """Run ``fn`` over chunks of ``seeds`` on the active backend and fold the results (module docstring).
 
@@ -134,10 +135,12 @@ def monte_carlo(
     come back. ``jobs``: local worker processes (ignored on Dask). ``fn`` must be picklable (a module-level
     function or a ``functools.partial`` of one). ``in_process``: run the chunks one after the other in this
     process, whatever the backend (the readings study: its chunks read and fill a cache of recorded runs that
-    lives here).
+    lives here). ``held_bytes_per_seed``: what the caller keeps of every seed until the end beyond a few numbers
+    (every seed's ρ̂ where a ROC pools all samples, D41); the whole request is refused before any work when the
+    seeds' share does not fit (``require_memory``).
     """
     return monte_carlo_groups({None: fn}, seeds, bytes_per_seed=bytes_per_seed, budget=budget, keep=keep, jobs=jobs,
-                              size=size, in_process=in_process)[None]
+                              size=size, in_process=in_process, held_bytes_per_seed=held_bytes_per_seed)[None]
 
 
 def monte_carlo_groups(
@@ -150,6 +153,7 @@ def monte_carlo_groups(
     jobs: int = 1,
     size: int | None = None,
     in_process: bool = False,
+    held_bytes_per_seed: float = 0.0,
 ) -> dict:
     """Several Monte Carlos at once (E4's cases and controllers, E5's variants): ``{key: MonteCarloResult}``.
 
@@ -158,7 +162,8 @@ def monte_carlo_groups(
     ``seeds``: the seeds of every group, or ``{key: seeds}`` per group (E4's noise-free pair runs one seed);
     ``keep``: the seeds kept whole in every group, or ``{key: seeds}`` per group (a group not named keeps none).
     One chunk size for all groups, from the longest: it spreads the seeds over the workers a group gets
-    (``slots / len(fns)``, at least one); the rest is :func:`monte_carlo`'s.
+    (``slots / len(fns)``, at least one); ``held_bytes_per_seed`` is over all groups; the rest is
+    :func:`monte_carlo`'s.
     """
     if not isinstance(fns, dict) or not fns:
         raise ConfigError("fns", fns, "must be a non-empty dict {group: fn}")
@@ -172,6 +177,10 @@ def monte_carlo_groups(
         raise ConfigError("size", size, "must be a positive number of seeds per chunk")
     size = min(int(size), longest)
     require_memory(size * bytes_per_seed, "seeds", longest, f"one chunk of {size} seed(s)")
+    if not (isinstance(held_bytes_per_seed, (int, float)) and math.isfinite(held_bytes_per_seed) and held_bytes_per_seed >= 0):
+        raise ConfigError("held_bytes_per_seed", held_bytes_per_seed, "must be a number of bytes >= 0")
+    require_memory(longest * held_bytes_per_seed, "seeds", longest,  # D41: what grows with the seeds, said before the run
+                   f"keeping every seed's per-sample results of {longest} seeds to the end (a ROC pools them all, D41)")
     tasks = [(k, fns[k], chunk) for k, (s, kp) in groups.items() for chunk in plan(s, size, kp)]
     outs = map(_run_task, tasks) if in_process else map_items(_run_task, tasks, jobs)
     folds = {k: _Fold() for k in fns}

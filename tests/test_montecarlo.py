@@ -135,6 +135,28 @@ def test_a_task_with_wrong_rows_is_refused():
         monte_carlo(_wrong_rows, [0, 1, 2], bytes_per_seed=1.0)
 
 
+def test_what_every_seed_keeps_to_the_end_is_checked_before_any_work(monkeypatch):
+    """D41: the per-seed share that grows with the seeds (a pooled ROC's ρ̂) is refused before the first chunk."""
+    from functools import partial
+
+    monkeypatch.setenv("FDD_FTC_MAX_BYTES", str(10_000))
+    ran = []
+    fn = partial(_toy_logged, log=ran)
+    with pytest.raises(ConfigError, match=r"keeping every seed's per-sample results of 200 seeds.*D41") as err:
+        monte_carlo(fn, list(range(200)), bytes_per_seed=1.0, held_bytes_per_seed=51.0, in_process=True)
+    assert err.value.field == "seeds" and not ran
+    out = monte_carlo(fn, list(range(200)), bytes_per_seed=1.0, held_bytes_per_seed=49.0, in_process=True)
+    assert ran and len(out.metrics["x"]) == 200
+    for bad in (-1.0, float("nan"), "1"):
+        with pytest.raises(ConfigError, match="held_bytes_per_seed"):
+            monte_carlo(fn, [0], bytes_per_seed=1.0, held_bytes_per_seed=bad)
+
+
+def _toy_logged(chunk, log):
+    log.append(chunk.seeds)
+    return _toy(chunk, 1.0)
+
+
 def _toy(chunk, scale):
     """A per-seed draw from each seed's own stream, and the kept seeds' whole 'runs'."""
     draws = np.array([np.random.default_rng(s).normal() * scale for s in chunk.seeds])

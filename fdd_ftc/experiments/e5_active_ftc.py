@@ -243,8 +243,9 @@ def variant_monte_carlo(ctx, sc: Scenario, names, gains: NTSCGains, filter_readi
     keep = kept_seeds(ctx, sc.seeds, names)
     fns = {n: partial(variant_chunk, name=n, sc=sc, gains=gains, filter_reading=dict(filter_reading or {}),
                       thresholds=dict(thresholds), wins=tuple(wins), events=tuple(events), startup=startup) for n in names}
+    held = 8.0 * 2 * len(names) * (sc.n_steps + 1)  # at most every variant keeps every seed's ρ̂ (D39, D41)
     mcs = monte_carlo_groups(fns, sc.seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * (sc.n_steps + 1)), keep=keep,
-                             jobs=ctx.jobs, size=size)
+                             jobs=ctx.jobs, size=size, held_bytes_per_seed=held)
     return {n: _reduced(mcs[n], keep[n], wins) for n in names}
 
 

@@ -260,9 +260,11 @@ def e8_monte_carlo(ctx, horizon: float, seeds, thresholds: dict, ntsc: NTSCGains
     keep = kept_seeds(ctx, seeds)
     fns = {p: partial(part_chunk, part=p, horizon=horizon, reading=dict(ctx.reading.overrides("filter")),
                       thresholds=dict(thresholds), ntsc=ntsc, u_ref_tv=u_ref_tv) for p in PARTS}
-    samples = e8_scenario(horizon, seeds[:1]).n_steps + 1
+    sc = e8_scenario(horizon, seeds[:1])
+    samples = sc.n_steps + 1
+    held = 8.0 * sc.n * 2 * samples  # every seed's ρ̂ (one per actuator) of the two FDD filters (D39, D41)
     out = monte_carlo_groups(fns, seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * samples), keep=keep, jobs=ctx.jobs,
-                             size=size)
+                             size=size, held_bytes_per_seed=held)
     records, parts = {}, {}
     for p, mc in out.items():
         runs = [mc.kept[s] for s in keep[p]]

@@ -114,8 +114,10 @@ def filter_monte_carlo(ctx, scenario, filters, settings: dict, windows, *, keep:
     fn = partial(filter_chunk, scenario=scenario, filters=tuple(filters), settings=dict(settings), windows=windows,
                  rho_hat=rho_hat, progress=ctx.progress, cache=ctx.records)
     extra = {} if budget is None else {"budget": budget}
-    mc = monte_carlo(fn, seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * samples(scenario.horizon, scenario.Te)),
-                     keep=kept_seeds, jobs=ctx.jobs, size=size, in_process=ctx.study, **extra)
+    n = samples(scenario.horizon, scenario.Te)
+    held = 8.0 * 2 * len(filters) * n if rho_hat else 0.0  # every seed's ρ̂ (2 actuators) of each filter (D38, D41)
+    mc = monte_carlo(fn, seeds, bytes_per_seed=float(BYTES_PER_SEED_SAMPLE * n), keep=kept_seeds, jobs=ctx.jobs,
+                     size=size, in_process=ctx.study, held_bytes_per_seed=held, **extra)
     m = mc.metrics
     runs = [mc.kept[s] for s in kept_seeds]
     sim = concat_results([r[0] for r in runs])

@@ -113,14 +113,14 @@ def png_bytes(fig: Figure, caption: str | None = None) -> bytes:
     meta = {"Software": None}
     if caption:
         meta["Description"] = caption
+    # constrained layout moves the axes a little on every draw; run it once without rendering and freeze the
+    # positions it found, so drawing the same figure again gives the same bytes as drawing a fresh copy once
+    # (the same bytes as rendering twice, the first time to lay out, at a fraction of the cost)
+    if fig.get_layout_engine() is not None:
+        fig.draw_without_rendering()
+        fig.set_layout_engine("none")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata=meta)
-    # constrained layout moves the axes a little on every draw; freeze the positions it found on the first
-    # one, so drawing the same figure again gives the same bytes as drawing a fresh copy once
-    if fig.get_layout_engine() is not None:
-        fig.set_layout_engine("none")
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=DPI, metadata=meta)
     data = buf.getvalue()
     if len(data) > MAX_BYTES:
         data = _palette_png(data, meta)
