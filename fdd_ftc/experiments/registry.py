@@ -148,7 +148,7 @@ def _load_all() -> None:
         return
     package = importlib.import_module(__package__)
     for info in pkgutil.iter_modules(package.__path__):
-        if info.name not in ("registry", "runner"):
+        if info.name not in ("registry", "runner", "preload"):  # preload: the fork server's import of them all (D40)
             importlib.import_module(f"{__package__}.{info.name}")
     _LOADED = True
 
