@@ -620,4 +620,5 @@ def test_calibrate_thresholds_from_the_filters_rho_hat(recorded):
     assert d.margin == 1.2 and d.conditions == ()
     with pytest.raises(ConfigError) as e:
         cal.calibrate(["ekf"], t, ref.u_applied, ref.y, Te=sc.Te, startup=0.2)
-    assert e.value.field == "filters" and e.value.value == "ekf" and "augmented" in e.value.rule
+    assert e.value.field == "filters" and e.value.value == "ekf"
+    assert e.value.rule == "calibration needs an augmented filter (aekf or a_aekf)"
