@@ -1,0 +1,169 @@
+"""The ROC figure (fdd_ftc.estimation.roc.roc_figure, issue 17: survivors of `make mutants`) read through its
+matplotlib artists, never its pixels: each estimator's curve is its ROC (FPR, TPR) in its fdd_ftc.style colour,
+each operating point a marker at (achieved FAR, TPR) with its label beside it (filled square for the paper's
+thresholds, filled diamond for the calibrated ones, open circle for a FAR target), the chance diagonal, the axes
+(symlog FAR axis, limits, labels, one titled panel per actuator, shared TPR axis), the legend and the caption.
+"""
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+
+from fdd_ftc import style
+from fdd_ftc.estimation.roc import fdd_roc, roc_figure
+from fdd_ftc.figures.canvas import DPI, WIDTH_PX
+
+T = np.arange(400) * 0.01
+RHO = np.zeros((400, 2))
+RHO[150:, 0] = 0.5  # actuator 1 loses half its effectiveness at 1.5 s
+RHO[250:, 1] = 0.4  # actuator 2 at 2.5 s
+MASKS = dict(startup=0.2, settle=0.1)
+FIXED = {"paper": (0.3, 0.28), "calibrated": (0.22, 0.25)}
+CAPTION = ("Fault diagnosis without a chosen threshold: ROC of the Eq. 20 residual |ρ̂i| per actuator "
+           "(healthy samples after the start-up = negatives, faulty samples = positives); markers: the "
+           "paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm rate.")
+# the style module knows "a_aekf"; "my_estimator" is unlisted (style.label is the name itself, a checksum colour)
+NAMES = ("a_aekf", "my_estimator")
+
+
+def _result(name, seed, gain):
+    rng = np.random.default_rng(seed)
+    rho_hat = RHO[None] * gain + rng.normal(0, 0.12, (3, 400, 2))
+    return fdd_roc(T, rho_hat, RHO, name=name, fixed=FIXED, n_boot=10, **MASKS)
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    results = [_result(NAMES[0], 1, 0.8), _result(NAMES[1], 2, 0.5)]
+    return results, roc_figure(results)
+
+
+def _rgba(c):
+    return to_rgba(c)
+
+
+def _layout(ax, results):
+    """ax.lines in drawing order: per result its curve then one marker per operating point; the chance line last."""
+    lines = list(ax.get_lines())
+    assert len(lines) == sum(1 + len(r.points) for r in results) + 1
+    out, j = [], 0
+    for r in results:
+        out.append((r, lines[j], lines[j + 1 : j + 1 + len(r.points)]))
+        j += 1 + len(r.points)
+    return out, lines[-1]
+
+
+def test_the_inputs_have_what_the_figure_should_show(drawn):
+    results, _ = drawn
+    for r in results:
+        assert [p.label for p in r.points] == ["FAR 1 %", "FAR 5 %", "paper", "calibrated"]
+        for i in range(2):
+            assert r.fpr[i].size > 3 and np.isfinite(r.auc[i])
+            for p in r.points:  # every marker off the axes' edges, so x and y cannot be mistaken for each other
+                assert 0 < p.far[i] < p.tpr[i] < 1
+    assert style.mpl_color(NAMES[0]) != style.mpl_color(NAMES[1])
+
+
+def test_each_curve_is_the_roc_in_the_estimators_colour(drawn):
+    results, fig = drawn
+    for i, ax in enumerate(fig.axes):
+        for r, curve, _ in _layout(ax, results)[0]:
+            np.testing.assert_array_equal(curve.get_xdata(), r.fpr[i])
+            np.testing.assert_array_equal(curve.get_ydata(), r.tpr[i])
+            assert _rgba(curve.get_color()) == _rgba(style.mpl_color(r.name))
+            assert curve.get_linestyle() == "-" and curve.get_marker() in ("None", None, "")
+            assert curve.get_label().endswith(f" (AUC {r.auc[i]:.3f})")
+        # the unlisted name: its style label is the name itself
+        assert _layout(ax, results)[0][1][1].get_label() == f"{style.label(NAMES[1])} (AUC {results[1].auc[i]:.3f})"
+
+
+def test_operating_points_are_markers_at_far_and_tpr(drawn):
+    results, fig = drawn
+    expected_marker = {"FAR 1 %": "o", "FAR 5 %": "o", "paper": "s", "calibrated": "D"}
+    for i, ax in enumerate(fig.axes):
+        for r, _, markers in _layout(ax, results)[0]:
+            color = _rgba(style.mpl_color(r.name))
+            for p, ln in zip(r.points, markers):
+                np.testing.assert_array_equal(ln.get_xdata(), [p.far[i]])
+                np.testing.assert_array_equal(ln.get_ydata(), [p.tpr[i]])
+                assert ln.get_marker() == expected_marker[p.label], p.label
+                assert ln.get_linestyle() == "None"
+                assert _rgba(ln.get_color()) == color and _rgba(ln.get_markeredgecolor()) == color
+                face = _rgba(ln.get_markerfacecolor())
+                if expected_marker[p.label] == "o":  # FAR targets: open circles
+                    assert face[3] == 0.0
+                else:  # given thresholds: filled
+                    assert face == color
+                assert ln.get_markersize() == 6
+                assert ln.get_label().startswith("_")  # not in the legend
+
+
+def test_operating_points_carry_their_label_beside_the_marker(drawn):
+    results, fig = drawn
+    for i, ax in enumerate(fig.axes):
+        texts = list(ax.texts)
+        points = [p for r in results for p in r.points]
+        assert len(texts) == len(points)
+        for p, a in zip(points, texts):
+            assert a.get_text() == p.label
+            np.testing.assert_array_equal(a.xy, (p.far[i], p.tpr[i]))
+            assert a.xycoords == "data"
+            assert a.anncoords == "offset points" and tuple(a.xyann) == (3, -8)  # right of and below the marker
+            assert a.get_fontsize() == 6
+
+
+def test_the_chance_diagonal(drawn):
+    _, fig = drawn
+    for ax in fig.axes:
+        chance = [ln for ln in ax.get_lines() if ln.get_label() == "chance"]
+        assert len(chance) == 1
+        x, y = (np.asarray(v, dtype=float) for v in (chance[0].get_xdata(), chance[0].get_ydata()))
+        np.testing.assert_array_equal(y, x)  # TPR = FAR
+        assert x[0] == 0.0 and x[-1] == 1.0 and np.all(np.diff(x) > 0)
+        assert x[1] <= 1e-4  # starts inside the linear part of the symlog axis ...
+        assert np.max(x[2:] / x[1:-1]) < 1.05  # ... and is sampled finely on its log part (a smooth curve there)
+        ln = chance[0]
+        assert ln.get_linestyle() == ":" and ln.get_linewidth() == 0.8
+        assert _rgba(ln.get_color()) == _rgba("0.6")
+
+
+def test_axes_scales_limits_labels_and_titles(drawn):
+    _, fig = drawn
+    assert len(fig.axes) == 2
+    for i, ax in enumerate(fig.axes):
+        assert ax.get_subplotspec().get_geometry() == (1, 2, i, i)  # side by side
+        assert ax.get_xscale() == "symlog" and ax.xaxis.get_transform().linthresh == 1e-3
+        assert ax.get_yscale() == "linear"
+        assert ax.get_xlim() == (0.0, 1.0)
+        assert ax.get_ylim() == (0.0, 1.02)
+        assert ax.get_xlabel() == "false-alarm rate (healthy samples flagged)"
+        assert ax.get_title() == f"actuator {i + 1}: |ρ̂{i + 1}| (Eq. 20)"
+    a0, a1 = fig.axes
+    assert a0.get_ylabel() == "true-positive rate (faulty samples flagged)" and a1.get_ylabel() == ""
+    assert a0.get_shared_y_axes().joined(a0, a1)
+    assert not a0.get_shared_x_axes().joined(a0, a1)
+
+
+def test_the_legend_lists_the_curves_and_chance(drawn):
+    results, fig = drawn
+    for i, ax in enumerate(fig.axes):
+        leg = ax.get_legend()
+        assert leg is not None
+        curves = [ln.get_label() for _, ln, _ in _layout(ax, results)[0]]
+        assert [t.get_text() for t in leg.get_texts()] == [*curves, "chance"]
+        assert all(t.get_fontsize() == 7 for t in leg.get_texts())
+        assert leg._loc == 4  # matplotlib's code of "lower right"
+
+
+def test_caption_size_and_a_dict_of_results(drawn):
+    results, fig = drawn
+    assert fig.get_label() == CAPTION
+    assert "1 % / 5 %" in CAPTION and [p.label for p in results[0].points][:2] == ["FAR 1 %", "FAR 5 %"]
+    np.testing.assert_allclose(fig.get_size_inches() * DPI, (WIDTH_PX, 380))
+    fig.draw_without_rendering()  # every artist's settings are valid matplotlib values
+    titled = roc_figure({r.name: r for r in results}, title="my caption")
+    assert titled.get_label() == "my caption"
+    for i, ax in enumerate(titled.axes):
+        for r, curve, _ in _layout(ax, results)[0]:
+            np.testing.assert_array_equal(curve.get_xdata(), r.fpr[i])
+            np.testing.assert_array_equal(curve.get_ydata(), r.tpr[i])
