@@ -72,9 +72,10 @@ def test_each_curve_is_the_roc_in_the_estimators_colour(drawn):
             np.testing.assert_array_equal(curve.get_ydata(), r.tpr[i])
             assert _rgba(curve.get_color()) == _rgba(style.mpl_color(r.name))
             assert curve.get_linestyle() == "-" and curve.get_marker() in ("None", None, "")
-            assert curve.get_label().endswith(f" (AUC {r.auc[i]:.3f})")
-        # the unlisted name: its style label is the name itself
-        assert _layout(ax, results)[0][1][1].get_label() == f"{style.label(NAMES[1])} (AUC {results[1].auc[i]:.3f})"
+            assert curve.get_label() == f"{style.label(r.name)} (AUC {r.auc[i]:.3f})"
+        # a listed name reads as the other figures write it, an unlisted one as itself
+        assert _layout(ax, results)[0][0][1].get_label().startswith("A-AEKF (AUC ")
+        assert _layout(ax, results)[0][1][1].get_label() == f"{NAMES[1]} (AUC {results[1].auc[i]:.3f})"
 
 
 def test_operating_points_are_markers_at_far_and_tpr(drawn):

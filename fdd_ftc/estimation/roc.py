@@ -314,13 +314,13 @@ def roc_figure(results, *, title: str = ""):
 
 
 def _draw_roc(axes, results) -> None:
-    from ..style import mpl_color
+    from ..style import label, mpl_color
 
     markers = {"paper": "s", "calibrated": "D"}
     for i, ax in enumerate(axes):
         for k, r in enumerate(results):
             color = mpl_color(r.name)
-            ax.plot(r.fpr[i], r.tpr[i], color=color, label=f"{r.name} (AUC {r.auc[i]:.3f})")
+            ax.plot(r.fpr[i], r.tpr[i], color=color, label=f"{label(r.name)} (AUC {r.auc[i]:.3f})")  # A-AEKF, as every figure
             for p in r.points:
                 m = next((v for key, v in markers.items() if key in p.label), "o")
                 ax.plot(p.far[i], p.tpr[i], m, color=color, mfc="none" if m == "o" else color, ms=6)
