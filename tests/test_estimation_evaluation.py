@@ -309,7 +309,7 @@ def synthetic_result(rng, B, N, n, *, guard_r=None, guard_q=None):
     )
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test, not per module: mutmut runs a mutant against the tests that called it (D34)
 def logged(tmp_path_factory):
     rng = np.random.default_rng(4)
     B, N = 2, 7

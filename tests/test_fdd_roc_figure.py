@@ -32,7 +32,7 @@ def _result(name, seed, gain):
     return fdd_roc(T, rho_hat, RHO, name=name, fixed=FIXED, n_boot=10, **MASKS)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test, not per module: mutmut runs a mutant against the tests that called it (D34)
 def drawn():
     results = [_result(NAMES[0], 1, 0.8), _result(NAMES[1], 2, 0.5)]
     return results, roc_figure(results)
