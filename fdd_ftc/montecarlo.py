@@ -79,10 +79,8 @@ def chunk_size(n_seeds: int, bytes_per_seed: float, *, budget: float = DEFAULT_B
     """
     if not isinstance(n_seeds, int) or n_seeds < 1:
         raise ConfigError("seeds", n_seeds, "must be a positive number of seeds")
-    if not (isinstance(bytes_per_seed, (int, float)) and math.isfinite(bytes_per_seed) and bytes_per_seed > 0):
-        raise ConfigError("bytes_per_seed", bytes_per_seed, "must be a positive number of bytes")
-    if not (isinstance(budget, (int, float)) and math.isfinite(budget) and budget > 0):
-        raise ConfigError("budget", budget, "must be a positive number of bytes")
+    _check_bytes("bytes_per_seed", bytes_per_seed)
+    _check_bytes("budget", budget)
     fit = int(budget // bytes_per_seed)
     fit = max(1, fit - fit % SEED_BLOCK if fit >= SEED_BLOCK else fit)
     spread = -(-n_seeds // max(1, workers))  # ceil: one chunk per worker
@@ -98,6 +96,12 @@ def plan(seeds: Sequence[int], size: int, keep: Sequence[int] = ()) -> list[Chun
         part = tuple(seeds[a : a + size])
         chunks.append(Chunk(i, part, tuple(s for s in part if s in keep)))
     return chunks
+
+
+def _check_bytes(field: str, value, *, zero: bool = False) -> None:
+    """A finite number of bytes, > 0 (or >= 0 with ``zero``), else a ConfigError naming ``field``."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and (value >= 0 if zero else value > 0)):
+        raise ConfigError(field, value, "must be a number of bytes >= 0" if zero else "must be a positive number of bytes")
 
 
 def _check_seeds(seeds, keep) -> tuple[tuple[int, ...], tuple[int, ...]]:
@@ -177,8 +181,7 @@ def monte_carlo_groups(
         raise ConfigError("size", size, "must be a positive number of seeds per chunk")
     size = min(int(size), longest)
     require_memory(size * bytes_per_seed, "seeds", longest, f"one chunk of {size} seed(s)")
-    if not (isinstance(held_bytes_per_seed, (int, float)) and math.isfinite(held_bytes_per_seed) and held_bytes_per_seed >= 0):
-        raise ConfigError("held_bytes_per_seed", held_bytes_per_seed, "must be a number of bytes >= 0")
+    _check_bytes("held_bytes_per_seed", held_bytes_per_seed, zero=True)
     require_memory(longest * held_bytes_per_seed, "seeds", longest,  # D41: what grows with the seeds, said before the run
                    f"keeping every seed's per-sample results of {longest} seeds to the end (a ROC pools them all, D41)")
     tasks = [(k, fns[k], chunk) for k, (s, kp) in groups.items() for chunk in plan(s, size, kp)]

@@ -38,10 +38,6 @@ def drawn():
     return results, roc_figure(results)
 
 
-def _rgba(c):
-    return to_rgba(c)
-
-
 def _layout(ax, results):
     """ax.lines in drawing order: per result its curve then one marker per operating point; the chance line last."""
     lines = list(ax.get_lines())
@@ -70,7 +66,7 @@ def test_each_curve_is_the_roc_in_the_estimators_colour(drawn):
         for r, curve, _ in _layout(ax, results)[0]:
             np.testing.assert_array_equal(curve.get_xdata(), r.fpr[i])
             np.testing.assert_array_equal(curve.get_ydata(), r.tpr[i])
-            assert _rgba(curve.get_color()) == _rgba(style.mpl_color(r.name))
+            assert to_rgba(curve.get_color()) == to_rgba(style.mpl_color(r.name))
             assert curve.get_linestyle() == "-" and curve.get_marker() in ("None", None, "")
             assert curve.get_label() == f"{style.label(r.name)} (AUC {r.auc[i]:.3f})"
         # a listed name reads as the other figures write it, an unlisted one as itself
@@ -83,14 +79,14 @@ def test_operating_points_are_markers_at_far_and_tpr(drawn):
     expected_marker = {"FAR 1 %": "o", "FAR 5 %": "o", "paper": "s", "calibrated": "D"}
     for i, ax in enumerate(fig.axes):
         for r, _, markers in _layout(ax, results)[0]:
-            color = _rgba(style.mpl_color(r.name))
+            color = to_rgba(style.mpl_color(r.name))
             for p, ln in zip(r.points, markers):
                 np.testing.assert_array_equal(ln.get_xdata(), [p.far[i]])
                 np.testing.assert_array_equal(ln.get_ydata(), [p.tpr[i]])
                 assert ln.get_marker() == expected_marker[p.label], p.label
                 assert ln.get_linestyle() == "None"
-                assert _rgba(ln.get_color()) == color and _rgba(ln.get_markeredgecolor()) == color
-                face = _rgba(ln.get_markerfacecolor())
+                assert to_rgba(ln.get_color()) == color and to_rgba(ln.get_markeredgecolor()) == color
+                face = to_rgba(ln.get_markerfacecolor())
                 if expected_marker[p.label] == "o":  # FAR targets: open circles
                     assert face[3] == 0.0
                 else:  # given thresholds: filled
@@ -125,7 +121,7 @@ def test_the_chance_diagonal(drawn):
         assert np.max(x[2:] / x[1:-1]) < 1.05  # ... and is sampled finely on its log part (a smooth curve there)
         ln = chance[0]
         assert ln.get_linestyle() == ":" and ln.get_linewidth() == 0.8
-        assert _rgba(ln.get_color()) == _rgba("0.6")
+        assert to_rgba(ln.get_color()) == to_rgba("0.6")
 
 
 def test_axes_scales_limits_labels_and_titles(drawn):
