@@ -143,6 +143,17 @@ def test_paired_lower_counts_a_diverged_baseline_as_a_win_and_tests_only_finite_
     assert equal["wins"] == 0 and equal["lower"] is False and np.isnan(equal["p"])
 
 
+def test_paired_lower_takes_a_missing_measurement_as_not_finite():
+    # a seed whose metric is missing (None, e.g. a run that produced no value) on either side is no win and is
+    # left out of the test, as NaN would be
+    a = [5.0, 6.0, None, 7.0]
+    b = [4.0, 5.0, 1.0, None]
+    out = ev.paired_lower(a, b)
+    assert out["wins"] == 2 and out["n"] == 4 and out["lower"] is False
+    assert out["p"] == pytest.approx(scipy_p([5.0, 6.0], [4.0, 5.0]), rel=1e-12)
+    assert ev.paired_lower(b, a)["wins"] == 0
+
+
 def test_paired_lower_from_six_seeds_uses_the_wilcoxon_p():
     a = np.full(6, 10.0)
     b = a - np.array([-0.1, 1.0, 2.0, 3.0, 4.0, 5.0])  # five wins, the loss the smallest difference

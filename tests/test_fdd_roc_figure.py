@@ -95,6 +95,17 @@ def test_operating_points_are_markers_at_far_and_tpr(drawn):
                 assert ln.get_label().startswith("_")  # not in the legend
 
 
+def test_the_markers_keep_their_size_under_a_users_matplotlib_style():
+    import matplotlib
+
+    results = [_result(NAMES[0], 1, 0.8)]
+    with matplotlib.rc_context({"lines.markersize": 2.5}):  # a user's style; the figure's own size still holds
+        fig = roc_figure(results)
+    for ax in fig.axes:
+        _, _, markers = _layout(ax, results)[0][0]
+        assert [ln.get_markersize() for ln in markers] == [6] * len(results[0].points)
+
+
 def test_operating_points_carry_their_label_beside_the_marker(drawn):
     results, fig = drawn
     for i, ax in enumerate(fig.axes):
