@@ -49,14 +49,15 @@ bench-compare: bench
 # mutation testing of the core modules (D34; slow, not part of `make test`), group by group ([tool.fdd_ftc.mutants]
 # in pyproject.toml, each in mutants/<group>/): kill rate, survivors and the equivalent ones
 # (tools/mutants_equivalent.toml) to reports/mutants.md. The kernels run as Python (NUMBA_DISABLE_JIT=1) so they
-# can be mutated; one worker, niced (the machine is shared). GROUPS="claims control" runs some groups; a group's
+# can be mutated; a group without kernels may run compiled (jit = true; tools/mutmut_run.py sets the variable);
+# one worker, niced (the machine is shared). GROUPS="claims control" runs some groups; a group's
 # earlier results are replaced, the other groups' kept.
-GROUPS ?= claims decision control optim plant ekf estimation optim_rest loop_kernel
+GROUPS ?= claims decision control optim plant ekf ekf_kernel estimation optim_rest loop_kernel
 MUTANT_JOBS ?= 1
 mutants: $(STAMP)
 	$(BIN)/python -m pip install --quiet "mutmut==3.8.1"
 	for g in $(GROUPS); do rm -rf mutants/$$g/mutants; mkdir -p mutants/$$g; \
-	  FDD_FTC_MUTANTS=1 NUMBA_DISABLE_JIT=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g run \
+	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g run \
 	    --max-children $(MUTANT_JOBS) > mutants/$$g/run.log 2>&1 || echo "make mutants: group $$g failed (mutants/$$g/run.log)"; \
 	done
 	$(BIN)/python tools/mutants_report.py reports/mutants.md

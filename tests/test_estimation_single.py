@@ -8,7 +8,7 @@ import pytest
 
 from fdd_ftc.control import ComputedTorque
 from fdd_ftc.errors import ConfigError
-from fdd_ftc.estimation import AdaptiveEKF, ArmEulerModel, LinearModel, run_filter
+from fdd_ftc.estimation import AdaptiveEKF, ArmEulerModel, LinearModel, make_filter, run_filter
 from fdd_ftc.estimation.filterpy_baseline import ModelEKF
 from fdd_ftc.estimation.single import SingleRunFilter
 from fdd_ftc.loop import simulate
@@ -173,3 +173,55 @@ def test_predict_twice_is_a_dropout_and_setting_x_changes_the_prediction():
     f.x = np.full(4, 0.1)
     f.update([0.1, 0.1])
     np.testing.assert_allclose(f.y, 0.0, atol=1e-15)  # the measurement equals the (new) prediction
+
+
+def _refused(call):
+    with pytest.raises(ConfigError) as err:
+        call()
+    return err.value.field, err.value.value, err.value.rule
+
+
+def test_the_default_filter_is_the_a_ekf():
+    f, g = SingleRunFilter(), SingleRunFilter("a_ekf")
+    assert (f.block.name, f.block.adaptive, f.dim_x) == (g.block.name, g.block.adaptive, g.dim_x) == ("a_ekf", True, 4)
+
+
+def test_a_ready_block_is_used_as_it_is_reset_to_one_run():
+    block = make_filter("aekf", Q0=Q0, R0=R0)
+    block.reset(3)
+    f = SingleRunFilter(block)
+    assert f.block is block and block.x.shape == (1, 6) and (f.dim_x, f.dim_z) == (6, 2)
+    assert _refused(lambda: SingleRunFilter(block, Q0=1.0, b=0.99)) == (
+        "settings", ["Q0", "b"], "cannot be combined with a ready filter block")
+
+
+def test_a_filter_that_is_neither_a_name_nor_a_block_is_refused():
+    assert _refused(lambda: SingleRunFilter(3)) == ("filter", "3", "must be a filter name or an AdaptiveEKF")
+
+
+def test_x_accepts_filterpys_column_and_stores_floats():
+    f = SingleRunFilter("ekf")
+    f.x = np.array([[1], [2], [3], [4]])  # filterpy keeps x as an (n, 1) column, here of ints
+    assert f.x.dtype == float and f.block.x.dtype == float
+    np.testing.assert_array_equal(f.x, [[1.0], [2.0], [3.0], [4.0]])
+
+
+@pytest.mark.parametrize("value", [[1.0, 2.0], [1.0, 2.0, np.nan, 4.0], "abcd", [[1.0, 2.0], [3.0]]])
+def test_a_bad_x_is_refused_naming_the_field_and_the_size(value):
+    f = SingleRunFilter("ekf")
+    field, got, rule = _refused(lambda: setattr(f, "x", value))
+    assert (field, rule) == ("x", "must be 4 finite numbers") and got is value
+
+
+@pytest.mark.parametrize("name, k", [("P", 4), ("Q", 4), ("R", 2)])
+def test_the_covariances_take_a_square_finite_matrix_as_floats(name, k):
+    f = SingleRunFilter("a_ekf")
+    setattr(f, name, 2 * np.eye(k, dtype=int))
+    got = getattr(f, name)
+    assert got.dtype == float and getattr(f.block, name).dtype == float
+    np.testing.assert_array_equal(got, 2.0 * np.eye(k))
+    rule = f"must be a {k}x{k} matrix of finite numbers"
+    for bad in (np.eye(k + 1), np.where(np.eye(k) > 0, np.inf, 0.0), [["a"] * k] * k, [[1.0] * k, [1.0]]):
+        field, value, why = _refused(lambda: setattr(f, name, bad))
+        assert (field, why) == (name, rule) and value is bad
+    np.testing.assert_array_equal(getattr(f, name), 2.0 * np.eye(k))  # a refused value changes nothing

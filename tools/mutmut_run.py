@@ -2,7 +2,8 @@
 
 mutmut 3 skips every decorated function (its trampolines are copies of the function, and a decorator runs at
 definition time), so the ``@njit(...)`` kernels -- the arithmetic the paper's tables come from -- would get no
-mutant at all. Under ``NUMBA_DISABLE_JIT=1`` (set by `make mutants`) ``njit(...)`` returns the Python function
+mutant at all. Under ``NUMBA_DISABLE_JIT=1`` (set here for every group but a ``jit = true`` one, see
+:func:`compiled`) ``njit(...)`` returns the Python function
 unchanged, so a kernel's trampoline and its mutated copies are plain Python functions like any other, and the
 decorator is harmless. This wrapper lifts the skip for functions whose only decorators are ``njit``/``njit(...)``
 and runs mutmut's own command line; the decorator's arguments are still never mutated (mutmut skips
@@ -80,17 +81,33 @@ def _enter_group(name: str) -> None:
 WALL_LOG = Path("mutants") / "wall_times.jsonl"  # one line per `run` of a group, read by tools/mutants_report.py
 
 
+KERNEL_MARKERS = ("@njit", "njit(", "@formula")  # a module with a kernel, or a formula kernels inline
+
+
+def compiled(name: str, spec: dict) -> bool:
+    """Does group ``name`` run with the JIT on (``jit = true``)? Only a group without kernels may: a kernel's
+    mutants exist only as Python (module docstring); the others' tests run faster compiled, and as `make test` runs
+    them. Refuses a ``jit`` group whose modules hold a kernel (it would go unmutated)."""
+    if not spec.get("jit", False):
+        return False
+    for pattern in spec["modules"]:
+        for path in sorted(Path().glob(pattern)):
+            if any(m in path.read_text(encoding="utf-8") for m in KERNEL_MARKERS):
+                raise SystemExit(f"tools/mutmut_run.py: group {name} has jit = true, but {path} holds a kernel")
+    return True
+
+
 def main(argv: list[str]) -> int:
-    if os.environ.get("NUMBA_DISABLE_JIT") != "1":
-        # compiled, a kernel's trampoline would be compiled by numba, which cannot call mutmut's Python dispatch
-        print("tools/mutmut_run.py: set NUMBA_DISABLE_JIT=1 (the kernels' mutants run as Python)", file=sys.stderr)
-        return 2
     if argv[:1] != ["--group"] or len(argv) < 3:
         print("usage: tools/mutmut_run.py --group NAME MUTMUT-ARGS...", file=sys.stderr)
         return 2
     group, argv = argv[1], argv[2:]
+    jit = compiled(group, groups().get(group, {"modules": []}))
+    # set before mutmut imports the package (numba reads it once); the forked workers inherit it
+    os.environ["NUMBA_DISABLE_JIT"] = "0" if jit else "1"
     _enter_group(group)
-    file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
+    if not jit:  # compiled, a kernel's trampoline would be compiled by numba, which cannot call mutmut's dispatch
+        file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
     from mutmut.__main__ import cli
 
     start = time.monotonic()
@@ -100,7 +117,7 @@ def main(argv: list[str]) -> int:
         if argv[:1] == ["run"]:
             WALL_LOG.parent.mkdir(exist_ok=True)
             with WALL_LOG.open("a", encoding="utf-8") as f:
-                f.write(json.dumps({"group": group, "args": argv[1:], "seconds": round(time.monotonic() - start, 1),
+                f.write(json.dumps({"group": group, "args": argv[1:], "jit": jit, "seconds": round(time.monotonic() - start, 1),
                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}) + "\n")
     return 0
 
