@@ -515,7 +515,7 @@ def _run_fused(fused, scenario, plant, controller, t, rho, ref, sensor, process_
     """The closed loop through `fdd_ftc.kernels.closed_loop`, a noise chunk per call; returns what the
     block-by-block loop hands to :func:`_finish` (the same arrays, extras and divergence marks)."""
     from .control.ntsc import batch_gains
-    from .kernels.closed_loop import closed_loop_chunk
+    from .kernels.closed_loop import run_closed_loop_chunk
 
     law_code, ftc = fused
     law = controller.base if ftc else controller
@@ -570,7 +570,7 @@ def _run_fused(fused, scenario, plant, controller, t, rho, ref, sensor, process_
             k0, k1 = c * CHUNK, min(n, (c + 1) * CHUNK)
             v = sensor.plain_noise_chunk(c)
             w = process_noise.noise_chunk(c)
-            closed_loop_chunk(
+            run_closed_loop_chunk(
                 k0, k1, 0, N, t, rho_c, thd, dthd, ddthd, v, w, x, *scratch.values(), est, estimator is not None,
                 feedback == "estimate", aug, decision is not None, th, law_code, gains, *settings, *outs, stop)
             bar.update(k1 - k0)

@@ -139,10 +139,14 @@ def sigint_shielded(stops=None):
 
 def _ignore_sigint() -> None:
     """Worker initializer: ignore SIGINT (the caller handles Ctrl-C and stops the workers), then unblock what
-    :func:`sigint_shielded` held back, so that SIGTERM (``terminate``) ends a worker again."""
+    :func:`sigint_shielded` held back, so that SIGTERM (``terminate``) ends a worker again. A worker's kernels
+    run on its one thread: the pool already spreads over the cores (D42)."""
+    from .kernels.threads import single_threaded
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    single_threaded()
 
 
 # --- the package the workers run ----------------------------------------------------------------------------

@@ -225,3 +225,93 @@ def test_the_covariances_take_a_square_finite_matrix_as_floats(name, k):
         field, value, why = _refused(lambda: setattr(f, name, bad))
         assert (field, why) == (name, rule) and value is bad
     np.testing.assert_array_equal(getattr(f, name), 2.0 * np.eye(k))  # a refused value changes nothing
+
+
+def test_a_fresh_view_has_filterpys_attributes_and_shapes():
+    f = SingleRunFilter("a_ekf")
+    for name, want in (("K", np.zeros((4, 2))), ("y", np.zeros((2, 1))), ("S", np.zeros((2, 2))),
+                       ("SI", np.zeros((2, 2))), ("F", np.eye(4))):
+        got = getattr(f, name)
+        assert isinstance(got, np.ndarray) and got.dtype == float, name
+        np.testing.assert_array_equal(got, want, err_msg=name)
+    assert f.z.shape == (2, 1) and all(v is None for v in f.z[:, 0])  # filterpy's "no measurement yet"
+    assert isinstance(f.nis, float) and math.isnan(f.nis)
+    assert f.x_prior.shape == f.x_post.shape == (4, 1) and f.P_prior.shape == f.P_post.shape == (4, 4)
+
+
+def test_predict_without_u_is_a_zero_input_and_u_may_be_a_column():
+    views = [SingleRunFilter("a_aekf") for _ in range(3)]
+    views[0].predict()
+    views[1].predict([0.0, 0.0])
+    views[2].predict(np.zeros((2, 1)))  # filterpy users keep u as a column
+    for v in views[1:]:
+        np.testing.assert_array_equal(v.x, views[0].x)
+        np.testing.assert_array_equal(v.P, views[0].P)
+    g = SingleRunFilter("a_aekf")
+    g.predict(np.array([[3.0], [-1.0]]))
+    h = SingleRunFilter("a_aekf")
+    h.predict([3.0, -1.0])
+    np.testing.assert_array_equal(g.x, h.x)
+
+
+@pytest.mark.parametrize("u", [[np.inf, 0.0], [None, 0.0], [np.nan, 1.0]])
+def test_an_input_that_is_not_finite_is_refused(u):
+    f = SingleRunFilter("a_ekf")
+    field, value, rule = _refused(lambda: f.predict(u))
+    assert (field, rule) == ("u", "inputs must be finite")
+    np.testing.assert_array_equal(value, np.asarray(u, dtype=float))
+
+
+def test_update_before_predict_and_a_bad_measurement_are_refused():
+    f = SingleRunFilter("a_ekf")
+    assert _refused(lambda: f.update([0.0, 0.0])) == ("update", "no prediction", "call predict(u) before update(z)")
+    f.predict()
+    for z in ([0.0, np.inf], [0.0, 1.0, 2.0]):
+        field, value, rule = _refused(lambda: f.update(z))
+        assert (field, rule) == ("z", "must be 2 finite numbers, NaN (a dropout) or None") and value is z
+
+
+def test_a_measurement_may_be_a_column_and_a_missing_entry_is_a_dropout():
+    col, flat, gap, nan = (SingleRunFilter("a_ekf") for _ in range(4))
+    for f in (col, flat, gap, nan):
+        f.predict([1.0, -1.0])
+    col.update(np.array([[0.01], [-0.02]]))
+    flat.update([0.01, -0.02])
+    assert col.z.shape == (2, 1) and col.z.dtype == float
+    np.testing.assert_array_equal(col.z, [[0.01], [-0.02]])
+    for name in ("x", "P", "y", "K", "S", "z"):
+        np.testing.assert_array_equal(getattr(col, name), getattr(flat, name), err_msg=name)
+    assert col.y.shape == (2, 1)
+    gap.update([None, 0.01])  # None inside z: that entry is missing, the sample a dropout (as NaN would be)
+    nan.update([np.nan, 0.01])
+    np.testing.assert_array_equal(gap.x, nan.x)
+    np.testing.assert_array_equal(gap.x, gap.x_prior)
+    assert all(v is None for v in gap.z[:, 0]) and math.isnan(gap.nis)
+
+
+def test_the_linear_model_adds_its_input_term():
+    A = np.array([[1, 2], [0, 1]])  # integers: the model works in floats
+    G = np.array([[0.5], [2.0]])
+    model = LinearModel(A=A, G=G, n_meas=1)
+    x = np.array([[1.0, -1.0], [0.0, 2.0]])
+    u = np.array([[2.0], [-3.0]])
+    x_next, F = model.predict(x, u)
+    np.testing.assert_array_equal(x_next, [[1 - 2 + 1.0, -1 + 4.0], [4.0 - 1.5, 2.0 - 6.0]])
+    assert F.dtype == float and F.shape == (2, 2, 2)
+    np.testing.assert_array_equal(F, np.broadcast_to(A, (2, 2, 2)))
+    assert model.n_input == 1 and LinearModel(A=A).n_input is None
+
+
+def test_the_block_reports_its_current_estimate_as_its_call_did():
+    block = make_filter("a_aekf", Q0=Q0, R0=R0)
+    block.reset(2)
+    block(np.zeros((2, 2)), np.zeros((2, 2)))  # k = 0: the initial estimate
+    out = block(np.ones((2, 2)), np.full((2, 2), 0.01))
+    again = block.output()
+    np.testing.assert_array_equal(again.x_hat, out.x_hat)
+    np.testing.assert_array_equal(again.rho_hat, out.rho_hat)
+    assert list(again.extras) == list(out.extras)
+    for key in out.extras:
+        np.testing.assert_array_equal(again.extras[key], out.extras[key], err_msg=key)
+    for bad, field in (((np.zeros(3), np.zeros((2, 2))), "u_prev"), ((np.zeros((2, 2)), np.zeros(3)), "y")):
+        assert _refused(lambda: block(*bad))[0] == field

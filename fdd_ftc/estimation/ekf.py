@@ -87,7 +87,7 @@ import numpy as np
 from .. import kernels
 from ..blocks import EstimateOutput
 from ..errors import ConfigError
-from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_step_arm, ekf_steps
+from ..kernels.ekf_step import EIG_CLIP_REL, GUARD_CODES, KERNEL_COLUMNS, TRIGGER_CODES, ekf_step_arm, run_ekf_steps
 from ..params import ArmParams
 from .linalg import as_covariance, is_positive_definite, solve_each, sym
 from ..arm.euler_model import EulerModel
@@ -520,7 +520,7 @@ class AdaptiveEKF:
                     kc["icfg"], gtab, kc["fixed"], out, kc["cols"], io0 + j,
                 )
             return
-        ekf_steps(  # every attribute updated in place
+        run_ekf_steps(  # every attribute updated in place; split over threads at large batches (D42)
             self.x, self.P, self.Q, self.R, self.innovation, self.nis, self.guard_r, self.guard_q,
             self.guard_r_count, self.guard_q_count, self.updates, self.diverged_k,
             u, y, iu0, iy0, nsteps, self.k + 1, kc["fcfg"], kc["icfg"], self._gamma_table(self.k + nsteps),

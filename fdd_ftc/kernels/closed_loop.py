@@ -26,10 +26,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..control.ntsc import _ntsc_batch
 from ..control.smc import _smc_batch
+from . import threads
 from .ekf_step import ekf_steps
 from .plant_rk4 import sample_step_batch
 
@@ -150,3 +151,39 @@ def closed_loop_chunk(k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd, v, w
             if k < N:
                 for i in range(4):
                     x[b, i] = x_next[b, i]
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def closed_loop_split(parts, k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd, v, w,
+                      x, x_next, u_prev, y3, u3, fb,
+                      est, has_est, est_feedback, augmented,
+                      has_decision, thresholds, law, gains, law_consts, ftc, rho_max,
+                      u_max, plant_consts, dm, Te,
+                      o_x, o_y, o_u, o_ua, o_xh, o_rh, o_fl, o_surf, o_used, stop):
+    """:func:`closed_loop_chunk` on ``parts`` contiguous slices of the runs, one thread each (D42): each run is
+    the serial kernel's arithmetic, so the numbers are identical for any ``parts`` (`fdd_ftc.kernels.threads`).
+    The noise chunks and the gains, whose run axis is not the first, are copied per slice."""
+    B = x.shape[0]
+    (ex, eP, eQ, eR, exi, enis, egr, egq, ecr, ecq, eupd, ediv, fcfg, icfg, gtab, fixed, no_out, cols) = est
+    for c in prange(parts):
+        lo, hi = c * B // parts, (c + 1) * B // parts
+        est_c = (ex[lo:hi], eP[lo:hi], eQ[lo:hi], eR[lo:hi], exi[lo:hi], enis[lo:hi], egr[lo:hi], egq[lo:hi],
+                 ecr[lo:hi], ecq[lo:hi], eupd[lo:hi], ediv[lo:hi], fcfg, icfg, gtab, fixed, no_out, cols)
+        closed_loop_chunk(k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd,
+                          np.ascontiguousarray(v[:, lo:hi]), np.ascontiguousarray(w[:, lo:hi]),
+                          x[lo:hi], x_next[lo:hi], u_prev[lo:hi], y3[lo:hi], u3[lo:hi], fb[lo:hi],
+                          est_c, has_est, est_feedback, augmented,
+                          has_decision, thresholds, law, np.ascontiguousarray(gains[:, lo:hi]), law_consts, ftc,
+                          rho_max, u_max, plant_consts, dm, Te,
+                          o_x[lo:hi], o_y[lo:hi], o_u[lo:hi], o_ua[lo:hi], o_xh[lo:hi], o_rh[lo:hi], o_fl[lo:hi],
+                          o_surf[lo:hi], o_used[lo:hi], stop[lo:hi])
+
+
+def run_closed_loop_chunk(k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd, v, w, x, *args) -> None:
+    """:func:`closed_loop_chunk` with its arguments, split over threads where that pays
+    (`fdd_ftc.kernels.threads`)."""
+    n = threads.parts(x.shape[0], k_end - k_first)
+    if n > 1:
+        closed_loop_split(n, k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd, v, w, x, *args)
+    else:
+        closed_loop_chunk(k_first, k_end, j_first, N, t, rho, thd, dthd, ddthd, v, w, x, *args)

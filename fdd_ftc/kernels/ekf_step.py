@@ -70,9 +70,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..arm.analytic import acc_terms
+from . import threads
 
 GUARD_PRINTED, GUARD_BIASED, GUARD_OFF, GUARD_FORGETTING_ABS, GUARD_FORGETTING_MAX, GUARD_EIG_CLIP = range(6)
 GUARD_CODES = {"printed": GUARD_PRINTED, "biased": GUARD_BIASED, "off": GUARD_OFF,
@@ -473,6 +474,31 @@ def ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, 
                         xp, Fm, yv, fcfg, icfg, gtab, fixed, work)
             if pack:
                 _pack(out, b, io0 + j, x, P, Q, R, xi, nis, guard_r, guard_q, cols)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def ekf_steps_split(parts, x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
+                    u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0):
+    """:func:`ekf_steps` on ``parts`` contiguous slices of the runs, one thread each (D42): each run is the
+    serial kernel's arithmetic, so the numbers are identical for any ``parts`` (`fdd_ftc.kernels.threads`)."""
+    B = x.shape[0]
+    for c in prange(parts):
+        lo, hi = c * B // parts, (c + 1) * B // parts
+        ekf_steps(x[lo:hi], P[lo:hi], Q[lo:hi], R[lo:hi], xi[lo:hi], nis[lo:hi], guard_r[lo:hi], guard_q[lo:hi],
+                  count_r[lo:hi], count_q[lo:hi], updates[lo:hi], diverged[lo:hi], u[lo:hi], y[lo:hi], iu0, iy0,
+                  nsteps, k0, fcfg, icfg, gtab, fixed, out[lo:hi], cols, io0)
+
+
+def run_ekf_steps(x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
+                  u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0) -> None:
+    """:func:`ekf_steps`, split over threads where that pays (`fdd_ftc.kernels.threads`)."""
+    args = (x, P, Q, R, xi, nis, guard_r, guard_q, count_r, count_q, updates, diverged,
+            u, y, iu0, iy0, nsteps, k0, fcfg, icfg, gtab, fixed, out, cols, io0)
+    n = threads.parts(x.shape[0], nsteps)
+    if n > 1:
+        ekf_steps_split(n, *args)
+    else:
+        ekf_steps(*args)
 
 
 @njit(cache=True, error_model="numpy")
