@@ -27,6 +27,7 @@ def split_counts(monkeypatch):
     """Force splitting at any size (MIN_RUN_STEPS_PER_PART = 1) and count each split kernel's slices."""
     monkeypatch.setattr(threads, "MIN_RUN_STEPS_PER_PART", 1)
     monkeypatch.setattr(threads, "_single", False)
+    monkeypatch.setattr(threads, "_pool_pid", None)  # whatever ran before in this process (a fork of a test runner)
     seen = []
     for module, name in ((ekf_step, "ekf_steps_split"), (closed_loop, "closed_loop_split")):
         real = getattr(module, name)
@@ -86,6 +87,7 @@ def test_the_closed_loop_split_over_threads_equals_the_serial_kernel(monkeypatch
 
 def test_small_calls_and_single_runs_stay_serial(monkeypatch):
     monkeypatch.setattr(threads, "_single", False)
+    monkeypatch.setattr(threads, "_pool_pid", None)
     monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 8)
     step = threads.MIN_RUN_STEPS_PER_PART
     assert threads.parts(1, 10**9) == 1  # one run cannot be split
@@ -97,6 +99,7 @@ def test_small_calls_and_single_runs_stay_serial(monkeypatch):
 
 def test_no_split_in_a_pool_worker_or_off_the_main_thread(monkeypatch):
     monkeypatch.setattr(threads, "_single", False)
+    monkeypatch.setattr(threads, "_pool_pid", None)
     monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
     big = (1000, 1000)
     assert threads.parts(*big) == 2
@@ -112,6 +115,7 @@ def test_no_split_in_a_pool_worker_or_off_the_main_thread(monkeypatch):
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_no_split_in_a_child_forked_after_the_pool_started(monkeypatch):
     monkeypatch.setattr(threads, "_single", False)
+    monkeypatch.setattr(threads, "_pool_pid", None)
     monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
     assert threads.parts(1000, 1000) == 2 and threads._pool_pid == os.getpid()
     read, write = os.pipe()
