@@ -18,7 +18,8 @@ Every quantity is written straight into the (B, N+1, ·) result arrays at [b, k]
 not stored), and the first sample at which a run's x_k, sat(u_k), x̂_k or ρ̂_k is not finite goes to ``stop``
 (the loop's divergence convention). Steps 3 and 4 restate the numpy blocks' element formulas, with numpy's
 ``maximum``/``minimum`` rules (the second operand on ties, so ±0 come out as numpy gives them); the tests
-compare this path with the block-by-block loop for equality, bit for bit.
+compare this path with the block-by-block loop for equality, bit for bit. `simulate` calls it through
+``run_closed_loop_chunk``, which splits a large batch over threads, the serial kernel per slice (D42).
 """
 
 from __future__ import annotations

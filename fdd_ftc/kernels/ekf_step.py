@@ -5,7 +5,8 @@ The same arithmetic as `fdd_ftc.estimation.ekf.AdaptiveEKF.step_reference` and t
 state ``x̂`` (B, n), covariance ``P`` (B, n, n), noise estimates ``Q̂`` (B, n, n) and ``R̂`` (B, 2, 2),
 innovation (B, 2), NIS (B,), guard flags and counts, update counts and the divergence mark (B,).
 :func:`ekf_steps` runs ``nsteps`` consecutive samples of every run (run by run, so one run's state stays in
-cache); the closed-loop block calls it with one sample, ``run_filter`` with the whole record. Inside a run
+cache); the closed-loop block calls it with one sample, ``run_filter`` with the whole record (through
+:func:`run_ekf_steps`, which splits a large batch over threads, the serial kernel per slice: D42). Inside a run
 every product is an explicit loop (no temporaries per run). Agrees with the numpy reference to round-off
 (``tests/test_kernels_ekf.py``).
 
