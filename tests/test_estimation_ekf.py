@@ -1,5 +1,7 @@
 """The batched EKF/A-EKF block: D9 agreement with filterpy, batching, the Estimator protocol, bad input."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -122,3 +124,44 @@ def test_run_filter_checks_shapes_and_sample_period(recorded):
         run_filter("ekf", res.u_applied, res.y[:, :10], Te=sc.Te)
     with pytest.raises(ConfigError, match="Te"):
         run_filter(make_filter("ekf", Te=2e-3), res.u_applied, res.y, Te=sc.Te)
+
+
+# -- the Eq. 15 guard of the numpy reference, run by run (issue 17: survivors of `make mutants`) ---------------------
+
+def _guard_inputs(X_last):
+    """Three runs of 2x2 candidates (1 - Γ) X + Γ U with Γ = 1: run 0 indefinite (the guard fires), run 1
+    positive definite (it does not), run 2 given by ``X_last`` through U."""
+    U = np.array([[[-1.0, 0.0], [0.0, 2.0]], [[2.0, 0.5], [0.5, 1.0]], X_last])
+    X = np.broadcast_to(np.eye(2), U.shape).copy()
+    return X, U, np.zeros_like(U), np.zeros_like(U), np.ones((3, 1, 1))
+
+
+def test_the_eig_clip_guard_clips_each_fired_run_and_leaves_a_non_finite_one_to_the_divergence_test():
+    block = make_filter("a_aekf", guard="eig_clip")
+    X, U, T, vv, g = _guard_inputs(np.eye(2))
+    X[2, 0, 0] = np.inf  # run 2: (1 - Γ) X̂ = 0 · inf, a NaN candidate
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the reference computes on NaN without a warning (divergence is tested, not warned)
+        new, fired = block._guarded(X, U, T, vv, g, 1e-9, 1e-6, None)
+    assert fired.tolist() == [True, False, True]
+    w = np.linalg.eigvalsh(new[0])
+    assert (w > 0).all() and np.isclose(w[-1], 2.0)  # run 0 clipped to positive definite, its largest eigenvalue kept
+    np.testing.assert_array_equal(new[1], U[1])  # not fired: the plain update
+    np.testing.assert_array_equal(new[2], [[np.nan, 0.0], [0.0, 1.0]])  # fired, not finite: left as it is
+
+
+def test_the_negative_diagonal_trigger_fires_below_zero_only():
+    block = make_filter("a_aekf", guard="printed", guard_trigger="neg_diag")
+    X, U, T, vv, g = _guard_inputs(np.array([[0.0, 0.0], [0.0, 1.0]]))  # run 2: a zero diagonal entry, not negative
+    U[1] = [[1.0, 5.0], [5.0, 1.0]]  # indefinite but with a positive diagonal: this trigger lets it through
+    _, fired = block._guarded(X, U, T, vv, g, 1e-9, 1e-6, None)
+    assert fired.tolist() == [True, False, False]
+
+
+def test_run_filter_refuses_settings_beside_a_ready_block():
+    block = make_filter("a_ekf")
+    u, y = np.zeros((1, 3, 2)), np.zeros((1, 3, 2))
+    with pytest.raises(ConfigError) as err:
+        run_filter(block, u, y, Te=block.model.Te, Q0=1.0, b=0.9)
+    assert (err.value.field, err.value.value, err.value.rule) == (
+        "settings", ["Q0", "b"], "cannot be combined with a ready filter block")
