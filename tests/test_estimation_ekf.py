@@ -9,6 +9,7 @@ from fdd_ftc.blocks import EstimateOutput, Estimator
 from fdd_ftc.control import ComputedTorque
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.estimation import AdaptiveEKF, ArmEulerModel, FilterConfig, make_filter, run_filter
+from fdd_ftc.estimation.ekf import SETTINGS
 from fdd_ftc.estimation.filterpy_baseline import run_filterpy_ekf
 from fdd_ftc.loop import simulate
 from fdd_ftc.paper_scenarios import constant_noise
@@ -165,3 +166,38 @@ def test_run_filter_refuses_settings_beside_a_ready_block():
         run_filter(block, u, y, Te=block.model.Te, Q0=1.0, b=0.9)
     assert (err.value.field, err.value.value, err.value.rule) == (
         "settings", ["Q0", "b"], "cannot be combined with a ready filter block")
+
+
+def _run_filter_refusal(filt, Te, **settings):
+    u, y = np.zeros((1, 3, 2)), np.zeros((1, 3, 2))
+    with pytest.raises(ConfigError) as err:
+        run_filter(filt, u, y, Te=Te, **settings)
+    return err.value.field, err.value.value, err.value.rule
+
+
+def test_run_filter_checks_a_given_filter_against_its_own_sample_period():
+    u, y = np.zeros((1, 3, 2)), np.zeros((1, 3, 2))
+    block = make_filter("a_ekf", Te=2e-3)
+    assert _run_filter_refusal(block, 1e-3) == ("Te", 1e-3, "must equal the filter model's sample period 0.002")
+    assert _run_filter_refusal(block, 2e-3 * (1 + 1e-9)) == (  # 1e-9 apart: refused (the tolerance is 1e-12)
+        "Te", 2e-3 * (1 + 1e-9), "must equal the filter model's sample period 0.002")
+    run_filter(block, u, y, Te=2e-3 * (1 + 1e-13))  # round-off apart: accepted
+    config = FilterConfig(name="ekf", Te=2e-3)
+    assert _run_filter_refusal(config, 1e-3) == ("Te", 1e-3, "must equal the FilterConfig's Te = 0.002")
+    assert _run_filter_refusal(config, 2e-3 * (1 + 1e-9))[0] == "Te"
+    assert _run_filter_refusal(config, 2e-3, b=0.9, Q0=1.0) == ("settings", ["Q0", "b"], "cannot be combined with a FilterConfig")
+    by_config = run_filter(config, u, y, Te=2e-3 * (1 + 1e-13))
+    assert by_config.name == "ekf" and by_config.x_hat.shape == (1, 3, 4)
+
+
+def test_run_filter_builds_a_named_filter_at_its_sample_period():
+    rng = np.random.default_rng(4)
+    u, y = rng.normal(0.0, 1.0, (2, 50, 2)), rng.normal(0.0, 1e-2, (2, 50, 2))
+    by_name = run_filter("a_aekf", u, y, Te=2e-3, Q0=1e-8)
+    by_block = run_filter(make_filter("a_aekf", Te=2e-3, Q0=1e-8), u, y, Te=2e-3)
+    assert by_name.x_hat.tobytes() == by_block.x_hat.tobytes()  # Te = 2 ms reached the model, not the default 1 ms
+    assert by_name.x_hat.tobytes() != run_filter("a_aekf", u, y, Te=1e-3, Q0=1e-8).x_hat.tobytes()
+    field, value, rule = _run_filter_refusal("ekf", 1e-3, bogus=1)
+    allowed = [s for s in SETTINGS if s != "Te"]  # Te is run_filter's own argument, not a setting
+    assert (field, value, rule) == ("filter.bogus", 1, f"is not a filter setting; allowed: {', '.join(allowed)}")
+    assert _run_filter_refusal(3.0, 1e-3) == ("filter", "3.0", "must be a filter name, a FilterConfig or an AdaptiveEKF")
