@@ -12,7 +12,7 @@ STAMP  := $(VENV)/.installed
 
 export RERUN_ANALYTICS := 0
 
-.PHONY: reproduce test bench bench-compare env clean mutants contenders
+.PHONY: reproduce test bench bench-compare env clean mutants mutants-rejudge contenders
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -59,6 +59,14 @@ mutants: $(STAMP)
 	for g in $(GROUPS); do rm -rf mutants/$$g/mutants; mkdir -p mutants/$$g; \
 	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g run \
 	    --max-children $(MUTANT_JOBS) > mutants/$$g/run.log 2>&1 || echo "make mutants: group $$g failed (mutants/$$g/run.log)"; \
+	done
+	$(BIN)/python tools/mutants_report.py reports/mutants.md
+
+# after new tests: judge the survivors of GROUPS' last run again (every other result kept), then the report
+mutants-rejudge: $(STAMP)
+	for g in $(GROUPS); do \
+	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g rejudge \
+	    --max-children $(MUTANT_JOBS) > mutants/$$g/rejudge.log 2>&1 || echo "make mutants-rejudge: group $$g failed (mutants/$$g/rejudge.log)"; \
 	done
 	$(BIN)/python tools/mutants_report.py reports/mutants.md
 

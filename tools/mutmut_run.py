@@ -97,11 +97,34 @@ def compiled(name: str, spec: dict) -> bool:
     return True
 
 
+UNDETECTED_CODES = (0, 33)  # mutmut's exit codes of a survived and a no-tests mutant
+
+
+def reset_undetected(group: str) -> int:
+    """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
+    ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
+    itself), and keeps every other result. (``mutmut run NAME...`` would forget the rest of the group.)"""
+    n = 0
+    for meta in sorted((GROUPS_ROOT / group / "mutants").rglob("*.meta")):
+        data = json.loads(meta.read_text(encoding="utf-8"))
+        codes = data["exit_code_by_key"]
+        for key, code in codes.items():
+            if code in UNDETECTED_CODES:
+                codes[key] = None
+                n += 1
+        meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
+    return n
+
+
 def main(argv: list[str]) -> int:
     if argv[:1] != ["--group"] or len(argv) < 3:
-        print("usage: tools/mutmut_run.py --group NAME MUTMUT-ARGS...", file=sys.stderr)
+        print("usage: tools/mutmut_run.py --group NAME MUTMUT-ARGS... | --group NAME rejudge [MUTMUT-RUN-ARGS...]",
+              file=sys.stderr)
         return 2
     group, argv = argv[1], argv[2:]
+    if argv[0] == "rejudge":  # the survivors again, after new tests: `run` on just those
+        print(f"tools/mutmut_run.py: {reset_undetected(group)} survived or untested mutants of {group} to judge again")
+        argv = ["run", *argv[1:]]
     jit = compiled(group, groups().get(group, {"modules": []}))
     # set before mutmut imports the package (numba reads it once); the forked workers inherit it
     os.environ["NUMBA_DISABLE_JIT"] = "0" if jit else "1"
