@@ -201,3 +201,32 @@ def test_run_filter_builds_a_named_filter_at_its_sample_period():
     allowed = [s for s in SETTINGS if s != "Te"]  # Te is run_filter's own argument, not a setting
     assert (field, value, rule) == ("filter.bogus", 1, f"is not a filter setting; allowed: {', '.join(allowed)}")
     assert _run_filter_refusal(3.0, 1e-3) == ("filter", "3.0", "must be a filter name, a FilterConfig or an AdaptiveEKF")
+
+
+@pytest.mark.parametrize("Te", [0, -1e-3, np.nan, np.inf, True, "1e-3", None, 1e-3 + 0j])
+def test_run_filter_refuses_a_sample_period_that_is_not_a_positive_finite_number(Te):
+    field, value, rule = _run_filter_refusal("ekf", Te)
+    assert (field, rule) == ("Te", "sample period must be a finite number > 0 s")
+    assert value is Te
+
+
+@pytest.mark.parametrize("Te", [np.float32(1e-3), 1, np.int64(1)])
+def test_run_filter_takes_any_real_positive_sample_period(Te):
+    res = run_filter("ekf", np.zeros((1, 3, 2)), np.zeros((1, 3, 2)), Te=Te)
+    np.testing.assert_array_equal(res.t, np.arange(3) * Te)
+
+
+@pytest.mark.parametrize("name", ["u", "y"])
+def test_run_filter_names_a_record_that_is_not_numbers(name):
+    good, bad = np.zeros((1, 3, 2)), [[["a", "b"]] * 3]
+    args = (bad, good) if name == "u" else (good, bad)
+    with pytest.raises(ConfigError) as err:
+        run_filter("ekf", *args, Te=1e-3)
+    assert (err.value.field, err.value.rule) == (name, "must be an array of numbers, (B, N, ·) or (N, ·)")
+    assert err.value.value is bad
+
+
+def test_run_filter_records_of_integers_are_numbers():
+    ints = run_filter("a_ekf", np.ones((2, 5, 2), dtype=int), np.zeros((2, 5, 2), dtype=int), Te=1e-3)
+    floats = run_filter("a_ekf", np.ones((2, 5, 2)), np.zeros((2, 5, 2)), Te=1e-3)
+    assert ints.x_hat.dtype == float and ints.x_hat.tobytes() == floats.x_hat.tobytes()

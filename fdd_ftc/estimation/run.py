@@ -108,6 +108,7 @@ def run_filter(filt, u: np.ndarray, y: np.ndarray, *, Te: float, t: np.ndarray |
     """
     if not (isinstance(Te, (int, float, np.integer, np.floating)) and not isinstance(Te, bool) and np.isfinite(Te) and Te > 0):
         raise ConfigError("Te", Te, "sample period must be a finite number > 0 s")
+    Te = float(Te)  # a numpy number (np.float32, np.int64) is a sample period too; the blocks take a float
     u, y = _as_runs(u, "u"), _as_runs(y, "y")
     block = _as_block(filt, Te, settings)
     p = getattr(block.model, "n_input", None)
