@@ -9,7 +9,7 @@ from fdd_ftc.blocks import EstimateOutput, Estimator
 from fdd_ftc.control import ComputedTorque
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.estimation import AdaptiveEKF, ArmEulerModel, FilterConfig, make_filter, run_filter
-from fdd_ftc.estimation.ekf import SETTINGS
+from fdd_ftc.estimation.ekf import ADAPT, EXTRA_NAMES, FILTER_KINDS, GUARD_TRIGGERS, GUARDS, Q_SHAPES, SETTINGS
 from fdd_ftc.estimation.filterpy_baseline import run_filterpy_ekf
 from fdd_ftc.loop import simulate
 from fdd_ftc.paper_scenarios import constant_noise
@@ -230,3 +230,51 @@ def test_run_filter_records_of_integers_are_numbers():
     ints = run_filter("a_ekf", np.ones((2, 5, 2), dtype=int), np.zeros((2, 5, 2), dtype=int), Te=1e-3)
     floats = run_filter("a_ekf", np.ones((2, 5, 2)), np.zeros((2, 5, 2)), Te=1e-3)
     assert ints.x_hat.dtype == float and ints.x_hat.tobytes() == floats.x_hat.tobytes()
+
+
+# -- every refusal of the filter settings, field, value and rule (issue 17: survivors of `make mutants`) ------------
+
+_ONE_OF = "must be one of {}"
+BAD_SETTINGS = [
+    (dict(arm="x"), "filter.arm", "must be None (the paper's arm of params) or a fdd_ftc.arm.ArmModel"),
+    (dict(name="kf"), "filter.name", _ONE_OF.format(tuple(FILTER_KINDS))),
+    (dict(name=3), "filter.name", _ONE_OF.format(tuple(FILTER_KINDS))),
+    *[(dict(Te=v), "filter.Te", "sample period must be a finite number > 0 s") for v in (0, -1.0, np.inf, True, "1")],
+    *[(dict(b=v), "filter.b", "forgetting factor must be a number with 0 < b < 1 (D10)")
+      for v in (0.0, 1.0, np.nan, True, np.bool_(True), "0.9")],
+    (dict(guard="none"), "filter.guard", _ONE_OF.format(GUARDS)),
+    (dict(guard_trigger="pd"), "filter.guard_trigger", _ONE_OF.format(GUARD_TRIGGERS)),
+    (dict(q_shape="block"), "filter.q_shape", _ONE_OF.format(Q_SHAPES)),
+    (dict(adapt="rq"), "filter.adapt", _ONE_OF.format(ADAPT)),
+    *[(dict(guard_floor=v), "filter.guard_floor", "must be None (the initial Q̂0/R̂0) or a finite number > 0")
+      for v in (0.0, -1e-9, np.nan, True)],
+    *[(dict(block_extras=v), "filter.block_extras", f"must be a tuple of names from {EXTRA_NAMES}")
+      for v in ("nis", {"nis"}, None)],
+    (dict(block_extras=("nis", "x_hat")), "filter.block_extras", _ONE_OF.format(EXTRA_NAMES)),
+    (dict(block_extras=("nis", "p_diag", "nis")), "filter.block_extras", "must not repeat a name"),
+    (dict(params="arm"), "filter.params", "must be an ArmParams"),
+    *[(dict(x0=v), "filter.x0", "must be 4 finite numbers") for v in ([0.0, 0.0], ["a"] * 4, [np.nan, 0, 0, 0], [[0.0] * 4])],
+    (dict(name="aekf", x0=[0.0] * 4), "filter.x0", "must be 6 finite numbers"),
+]
+
+
+@pytest.mark.parametrize("settings, field, rule", BAD_SETTINGS)
+def test_each_bad_filter_setting_is_refused_naming_field_value_and_rule(settings, field, rule):
+    with pytest.raises(ConfigError) as err:
+        FilterConfig(**settings)
+    value = settings["x0"] if "x0" in settings else next(iter(settings.values()))
+    assert (err.value.field, err.value.rule) == (field, rule)
+    if field == "filter.block_extras" and rule.startswith("must be one of"):
+        assert err.value.value == "x_hat"  # the one name that is not an extra
+    else:
+        assert err.value.value is value
+
+
+def test_the_filter_settings_take_numpy_numbers_and_lists():
+    c = FilterConfig(name="a_aekf", Te=np.float32(2e-3), b=np.float64(0.99), guard_floor=np.float32(1e-6),
+                     block_extras=["nis", "p_diag"], x0=np.zeros(6, dtype=int))
+    assert type(c.Te) is float and c.Te == float(np.float32(2e-3))
+    assert c.block_extras == ("nis", "p_diag")
+    block = c.build()
+    assert block.model.Te == c.Te and block.block_extras == ("nis", "p_diag") and block.x.dtype == float
+    assert FilterConfig(Te=np.int64(1)).build().model.Te == 1.0

@@ -189,6 +189,7 @@ class FilterConfig:
         _choice("filter.name", self.name, tuple(FILTER_KINDS))
         if not (_real(self.Te) and self.Te > 0):
             raise ConfigError("filter.Te", self.Te, "sample period must be a finite number > 0 s")
+        object.__setattr__(self, "Te", float(self.Te))  # np.float32, np.int64: the model takes a float
         object.__setattr__(self, "block_extras", validate_settings(
             b=self.b, guard=self.guard, guard_trigger=self.guard_trigger, guard_floor=self.guard_floor,
             q_shape=self.q_shape, adapt=self.adapt, block_extras=self.block_extras))
