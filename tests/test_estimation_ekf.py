@@ -278,3 +278,28 @@ def test_the_filter_settings_take_numpy_numbers_and_lists():
     block = c.build()
     assert block.model.Te == c.Te and block.block_extras == ("nis", "p_diag") and block.x.dtype == float
     assert FilterConfig(Te=np.int64(1)).build().model.Te == 1.0
+
+
+def test_a_block_built_by_hand_names_itself_and_refuses_bad_sizes():
+    from fdd_ftc.estimation import LinearModel
+
+    model = LinearModel(A=np.eye(3), n_meas=2)
+    assert AdaptiveEKF(model, x0=np.zeros(3), adaptive=False).name == "ekf"
+    assert AdaptiveEKF(model, x0=np.zeros(3)).name == "a_ekf"
+    assert AdaptiveEKF(model, x0=np.zeros(3), name="mine").name == "mine"
+    for m in (0, 4):
+        with pytest.raises(ConfigError) as err:
+            AdaptiveEKF(LinearModel(A=np.eye(3), n_meas=m), x0=np.zeros(3))
+        assert (err.value.field, err.value.value, err.value.rule) == ("model.n_meas", m, "must be in [1, n = 3]")
+    for x0 in ([0.0, 0.0], ["a", "b", "c"], [0.0, np.inf, 0.0]):
+        with pytest.raises(ConfigError) as err:
+            AdaptiveEKF(model, x0=x0)
+        assert (err.value.field, err.value.rule) == ("filter.x0", "must be 3 finite numbers")
+    block = AdaptiveEKF(model, x0=np.zeros(3))
+    for batch in (0, -1, True, np.bool_(True), 1.5, "2"):
+        with pytest.raises(ConfigError) as err:
+            block.reset(batch)
+        assert (err.value.field, err.value.value, err.value.rule) == ("batch", batch, "must be an integer >= 1")
+    block.reset(np.int64(3))
+    assert block.batch == 3 and block.x.shape == (3, 3) and block.guard_r.dtype == bool
+    assert block.diverged_k.tolist() == [-1, -1, -1] and np.isnan(block.nis).all() and block.k == 0
