@@ -5,7 +5,8 @@ kernel test alone, comparing the two implementations of one definition, could no
 import numpy as np
 import pytest
 
-from fdd_ftc.estimation.linalg import is_positive_definite_reference
+from fdd_ftc.errors import ConfigError
+from fdd_ftc.estimation.linalg import as_covariance, is_positive_definite_reference
 
 
 def cholesky_ok(A):
@@ -32,3 +33,37 @@ def test_the_relative_shift_adds_tau_times_the_largest_diagonal():
     # the shift is 1e-3 * max |A_ii| per run: it lifts -1e-3 to 0 (not > 0) in the first, to 3e-3 in the second
     np.testing.assert_array_equal(is_positive_definite_reference(A, 1e-3), [False, True])
     np.testing.assert_array_equal(is_positive_definite_reference(A), [False, False])
+
+
+# -- as_covariance: every form it takes and every refusal, with field, value and rule (issue 17) ---------------------
+
+def test_a_covariance_from_a_number_a_diagonal_or_a_matrix():
+    np.testing.assert_array_equal(as_covariance(2, 3, "f"), 2.0 * np.eye(3))
+    np.testing.assert_array_equal(as_covariance([1, 2, 3], 3, "f"), np.diag([1.0, 2.0, 3.0]))
+    lower = 0.5 + 1e-15
+    M = np.array([[2.0, 0.5], [lower, 1.0]])  # symmetric to round-off: accepted and symmetrised
+    out = as_covariance(M, 2, "f")
+    assert out.dtype == float and (out == out.T).all() and out[0, 1] == 0.5 * (0.5 + lower)
+    semi = np.array([[1.0, 1.0], [1.0, 1.0]])  # positive semi-definite only
+    np.testing.assert_array_equal(as_covariance(semi, 2, "f", strict=False), semi)
+
+
+@pytest.mark.parametrize("value, rule", [
+    (True, "must be a number, a length-2 diagonal or an 2x2 matrix"),
+    (np.bool_(False), "must be a number, a length-2 diagonal or an 2x2 matrix"),
+    ("big", "must be a number, a length-2 diagonal or an 2x2 matrix"),
+    ([[1.0, 0.0], [0.0]], "must be a number, a length-2 diagonal or an 2x2 matrix"),
+    ([1.0, 2.0, 3.0], "must be a finite number, a length-2 diagonal or an 2x2 matrix"),
+    (np.inf, "must be a finite number, a length-2 diagonal or an 2x2 matrix"),
+    ([1.0, np.nan], "must be a finite number, a length-2 diagonal or an 2x2 matrix"),
+    ([[1.0, 0.5], [0.4, 1.0]], "must be symmetric"),
+    ([[1.0, 0.5], [0.5 * (1 + 1e-9), 1.0]], "must be symmetric"),  # 1e-9 apart: beyond round-off
+    ([[1.0, 2.0], [2.0, 1.0]], "must be positive definite (all eigenvalues > 0)"),
+    (0.0, "must be positive definite (all eigenvalues > 0)"),
+    (-1e-3, "must be positive definite (all eigenvalues > 0)"),
+])
+@pytest.mark.filterwarnings("error")  # refused with this error, not after a numpy warning
+def test_a_bad_covariance_is_refused_naming_field_value_and_rule(value, rule):
+    with pytest.raises(ConfigError) as err:
+        as_covariance(value, 2, "filter.Q0")
+    assert (err.value.field, err.value.rule) == ("filter.Q0", rule) and err.value.value is value

@@ -94,7 +94,7 @@ def as_covariance(value, n: int, field: str, *, strict: bool = True) -> np.ndarr
     except (TypeError, ValueError):
         raise ConfigError(field, value, f"must be a number, a length-{n} diagonal or an {n}x{n} matrix") from None
     if a.ndim == 0:
-        a = a * np.eye(n)
+        a = np.diag(np.full(n, float(a)))  # v I, without 0 · inf off the diagonal (a NaN and a warning) for v = inf
     elif a.shape == (n,):
         a = np.diag(a)
     if a.shape != (n, n) or not np.all(np.isfinite(a)):
