@@ -303,3 +303,39 @@ def test_a_block_built_by_hand_names_itself_and_refuses_bad_sizes():
     block.reset(np.int64(3))
     assert block.batch == 3 and block.x.shape == (3, 3) and block.guard_r.dtype == bool
     assert block.diverged_k.tolist() == [-1, -1, -1] and np.isnan(block.nis).all() and block.k == 0
+
+
+_U, _Y = np.zeros((2, 4, 2)), np.zeros((2, 4, 2))
+
+
+@pytest.mark.parametrize("u, y, t, field, value, rule", [
+    (np.zeros((2, 4, 3)), _Y, None, "u", (2, 4, 3), "must have shape (B, N, 2) or (N, 2)"),
+    (np.zeros(4), _Y, None, "u", (4,), "must have shape (B, N, 2) or (N, 2)"),
+    (_U, np.zeros((2, 4, 1)), None, "y", (2, 4, 1), "must have shape (B, N, 2) or (N, 2)"),
+    (_U, np.zeros((2, 4)), None, "y", (1, 2, 4), "must have shape (B, N, 2) or (N, 2)"),  # (N, m): one run of 4 columns
+    (_U, np.zeros(8), None, "y", (8,), "must have shape (B, N, 2) or (N, 2)"),
+    (np.zeros((2, 3, 2)), _Y, None, "u", (2, 3, 2), "must have the same (B, N >= 1) as y (2, 4)"),
+    (np.zeros((3, 4, 2)), _Y, None, "u", (3, 4, 2), "must have the same (B, N >= 1) as y (2, 4)"),
+    (np.zeros((2, 0, 2)), np.zeros((2, 0, 2)), None, "u", (2, 0, 2), "must have the same (B, N >= 1) as y (2, 0)"),
+    (np.where(np.arange(16).reshape(2, 4, 2) == 5, np.nan, 0.0), _Y, None, "u", "non-finite", "recorded inputs must be finite"),
+    (_U, np.where(np.arange(16).reshape(2, 4, 2) == 5, -np.inf, 0.0), None, "y", "inf",
+     "measurements must be finite or NaN (a dropout)"),
+    (_U, _Y, np.arange(3) * 1e-3, "t", (3,), "must have shape (4,), one time per sample"),
+])
+def test_run_filter_refuses_records_of_the_wrong_shape_or_values(u, y, t, field, value, rule):
+    with pytest.raises(ConfigError) as err:
+        run_filter("a_ekf", u, y, Te=1e-3, t=t)
+    assert (err.value.field, err.value.value, err.value.rule) == (field, value, rule)
+
+
+def test_run_filter_takes_a_single_sample_and_a_model_without_inputs():
+    one = run_filter("a_ekf", np.zeros((3, 1, 2)), np.zeros((3, 1, 2)), Te=1e-3)
+    assert one.x_hat.shape == (3, 1, 4) and one.t.tolist() == [0.0]
+    from fdd_ftc.estimation import LinearModel
+
+    block = AdaptiveEKF(LinearModel(A=np.eye(3), n_meas=2), x0=np.zeros(3))  # no G: any number of input columns
+    res = run_filter(block, np.zeros((1, 5, 7)), np.zeros((1, 5, 2)), Te=1e-3)
+    assert res.x_hat.shape == (1, 5, 3)
+    with pytest.raises(ConfigError) as err:
+        run_filter(block, np.zeros(5), np.zeros((1, 5, 2)), Te=1e-3)
+    assert (err.value.field, err.value.value, err.value.rule) == ("u", (5,), "must have shape (B, N, p) or (N, p)")
