@@ -339,3 +339,16 @@ def test_run_filter_takes_a_single_sample_and_a_model_without_inputs():
     with pytest.raises(ConfigError) as err:
         run_filter(block, np.zeros(5), np.zeros((1, 5, 2)), Te=1e-3)
     assert (err.value.field, err.value.value, err.value.rule) == ("u", (5,), "must have shape (B, N, p) or (N, p)")
+
+
+def test_run_filter_refuses_outputs_that_would_not_fit_before_filtering(monkeypatch):
+    u, y = np.zeros((2, 50, 2)), np.zeros((2, 50, 2))
+    width = make_filter("a_ekf").width
+    need = 2 * 50 * (width * 8 + 2)  # the packed rows (float64) and the two guard flags per run-step
+    monkeypatch.setenv("FDD_FTC_MAX_BYTES", str(need - 1))
+    with pytest.raises(ConfigError) as err:
+        run_filter("a_ekf", u, y, Te=1e-3)
+    assert (err.value.field, err.value.value) == ("u/y", (2, 50, 2))
+    assert err.value.rule.startswith("run_filter's outputs needs about ")
+    monkeypatch.setenv("FDD_FTC_MAX_BYTES", str(need))
+    assert run_filter("a_ekf", u, y, Te=1e-3).x_hat.shape == (2, 50, 4)
