@@ -352,3 +352,12 @@ def test_run_filter_refuses_outputs_that_would_not_fit_before_filtering(monkeypa
     assert err.value.rule.startswith("run_filter's outputs needs about ")
     monkeypatch.setenv("FDD_FTC_MAX_BYTES", str(need))
     assert run_filter("a_ekf", u, y, Te=1e-3).x_hat.shape == (2, 50, 4)
+
+
+def test_a_record_of_two_samples_is_the_start_of_a_longer_one():
+    rng = np.random.default_rng(8)
+    u, y = rng.normal(0.0, 1.0, (2, 6, 2)), rng.normal(0.0, 1e-2, (2, 6, 2))
+    long = make_filter("a_aekf").run(u, y)
+    short = make_filter("a_aekf").run(u[:, :2], y[:, :2])
+    assert short.shape == (2, 2, long.shape[2])
+    np.testing.assert_array_equal(short, long[:, :2])
