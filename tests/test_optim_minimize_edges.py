@@ -80,3 +80,84 @@ def test_it2fsbo_settings_from_gamma_or_a_whole_fls_not_both():
     assert (err.value.field, err.value.value, err.value.rule) == ("fls", "type-1", "an IntervalType2FLS")
     assert sbo_settings("sbo", {}).fls is None  # basic SBO: a fixed step, no fuzzy system
 
+
+
+# -- the evaluation books (fdd_ftc.optim.budget), by hand (issue 17: survivors of `make mutants`) --------------------
+
+from fdd_ftc.optim.budget import BudgetedObjective, BudgetExhausted, EvaluationLog, StopRequested, UserCodeError, clean_costs
+from fdd_ftc.optim.functions import FUNCTIONS
+
+
+def test_the_budgeted_objective_refuses_a_population_of_the_wrong_shape():
+    f = BudgetedObjective(lambda X: X.sum(axis=1), 2, 10, checkpoint=5)
+    for X in (np.zeros(2), np.zeros((3, 3)), np.zeros((1, 2, 2))):
+        with pytest.raises(ConfigError) as err:
+            f(X)
+        assert (err.value.field, err.value.value, err.value.rule) == ("X", X.shape, "a population of shape (n, 2)")
+    assert f.nfev == 0
+
+
+def test_the_budgeted_objective_evaluates_up_to_the_budget_then_refuses():
+    f = BudgetedObjective(lambda X: X.sum(axis=1), 2, 3, checkpoint=10)
+    np.testing.assert_array_equal(f([[1, 2], [3, 4]]), [3.0, 7.0])  # integer rows: evaluated as floats
+    assert f.remaining == 1 and f.best_x.dtype == float and f.best_x.tolist() == [1.0, 2.0]
+    out = f(np.array([[-5.0, 0.0], [-9.0, 0.0]]))  # one evaluation left: the second row is not evaluated
+    assert out.dtype == float and out[0] == -5.0 and out[1] == np.inf
+    assert f.nfev == 3 and f.best_f == -5.0 and f.hist_nfev == [3]
+    with pytest.raises(BudgetExhausted):
+        f(np.zeros((1, 2)))
+
+
+def test_costs_are_floats_with_nan_as_worst_and_bad_ones_are_named():
+    out = clean_costs([1, 2], 2)
+    assert out.dtype == float and out.tolist() == [1.0, 2.0]
+    assert clean_costs([np.nan, 0.5], 2).tolist() == [np.inf, 0.5]
+    for bad, kind in ((["a", "b"], "list"), ({"x": 1}, "dict")):
+        with pytest.raises(ConfigError) as err:
+            clean_costs(bad, 2)
+        assert (err.value.field, err.value.value, err.value.rule) == ("fun", kind, "costs must be numbers, shape (2,)")
+
+
+def test_the_log_marks_every_checkpoint_and_the_budget_whatever_the_call_sizes():
+    log = EvaluationLog(1, 11, checkpoint=4)
+    X = np.arange(11.0)[:, None]
+    values = np.array([5.0, 4.0, 6.0, 3.0, 9.0, 2.0, 8.0, 7.0, 1.0, 9.0, 0.5])
+    log.record(X[:2], values[:2])  # 2 rows: no checkpoint yet
+    assert log.hist_nfev == [] and log.nfev == 2
+    log.record(X[2:], values[2:])  # 9 rows in one call: checkpoints at 4 and 8, then the budget, 11
+    assert log.nfev == 11 and log.hist_nfev == [4, 8, 11]
+    assert log.hist_best == [3.0, 2.0, 0.5] and log.best_f == 0.5 and log.best_x.tolist() == [10.0]
+
+
+def test_a_tie_keeps_the_first_point_found():
+    log = EvaluationLog(1, 10, checkpoint=1)  # one row per chunk: the tie is across chunks
+    log.record(np.array([[1.0], [2.0]]), np.array([3.0, 3.0]))
+    assert log.best_x.tolist() == [1.0] and log.hist_best == [3.0, 3.0]
+
+
+def test_the_stop_and_user_error_carry_what_happened():
+    assert StopRequested().by_stop_iteration is False and StopRequested(True).by_stop_iteration is True
+    boom = ValueError("the objective failed")
+    err = UserCodeError(boom)
+    assert str(err) == "the objective failed" and err.original is boom
+
+
+def test_a_start_on_the_bounds_is_inside():
+    lower, upper = np.array([-1.0, 0.0]), np.array([1.0, 2.0])
+    np.testing.assert_array_equal(check_x0(np.array([[-1.0, 2.0], [1.0, 0.0]]), lower, upper, 5),
+                                  [[-1.0, 2.0], [1.0, 0.0]])
+
+
+def test_the_fuzzy_gain_gamma_takes_any_positive_value_and_not_with_a_whole_fls():
+    assert sbo_settings("it2fsbo", {"gamma": 0.5}).fls == IntervalType2FLS(gamma=0.5)
+    with pytest.raises(ConfigError) as err:
+        sbo_settings("it2fsbo", {"gamma": 0.0})
+    assert (err.value.field, err.value.value) == ("gamma", 0.0)
+    with pytest.raises(ConfigError) as err:
+        sbo_settings("it2fsbo", {"gamma": 2.0, "fls": IntervalType2FLS()})
+    assert (err.value.field, err.value.value, err.value.rule) == ("gamma", 2.0, "give either gamma or a whole fls, not both")
+
+
+def test_a_known_minimiser_at_the_registered_or_a_given_dimension():
+    f = FUNCTIONS["F1"]
+    assert f.x_min().shape == (f.dim,) and f.x_min(3).tolist() == [f.x_star] * 3
