@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from fdd_ftc.errors import ConfigError
 from fdd_ftc.estimation.models import ArmEulerModel, LinearModel
 from fdd_ftc.params import ArmParams
 from fdd_ftc.plant import euler_step
@@ -75,3 +76,14 @@ def test_linear_model():
     x_next, F = m.predict(x, np.zeros((2, 2)))
     np.testing.assert_allclose(x_next, x @ A.T)
     np.testing.assert_allclose(F, np.broadcast_to(A, (2, 2, 2)))
+
+
+@pytest.mark.parametrize("Te", [0, -1e-3, np.inf, np.nan, True, "1e-3", None])
+def test_the_arm_model_refuses_a_sample_period_that_is_not_a_positive_finite_number(Te):
+    with pytest.raises(ConfigError) as err:
+        ArmEulerModel(Te=Te)
+    assert (err.value.field, err.value.value, err.value.rule) == ("filter.Te", Te, "sample period must be a finite number > 0 s")
+
+
+def test_the_arm_model_takes_an_int_or_a_float_sample_period():
+    assert ArmEulerModel(Te=1).Te == 1 and ArmEulerModel(Te=np.float64(2e-3)).Te == 2e-3
