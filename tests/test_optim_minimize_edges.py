@@ -3,6 +3,8 @@ fdd_ftc/optim/budget.py and minimize.py): each refusal names the field, the valu
 (vectorized=False) may return any one number (Python, numpy 0-d, a one-element array, a bool) and nothing else.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -161,3 +163,45 @@ def test_the_fuzzy_gain_gamma_takes_any_positive_value_and_not_with_a_whole_fls(
 def test_a_known_minimiser_at_the_registered_or_a_given_dimension():
     f = FUNCTIONS["F1"]
     assert f.x_min().shape == (f.dim,) and f.x_min(3).tolist() == [f.x_star] * 3
+
+
+@pytest.mark.filterwarnings("error")  # scipy warns when vectorized=True overrides updating="immediate"
+def test_de_is_scipys_differential_evolution_with_the_documented_settings():
+    """run_de against scipy called directly as its docstring says: init uniform in the box from the run's
+    generator, maxiter = ceil((budget - pop) / pop), no polish, vectorised, deferred updating, tol = 0: the
+    same points evaluated, in the same order, up to the budget."""
+    from scipy.optimize import differential_evolution
+
+    from fdd_ftc.optim.baselines import FinalPopulation, run_de
+
+    lower, upper = np.array([-2.0, 0.0, 1.0]), np.array([3.0, 4.0, 1.5])
+    ours, theirs = [], []
+
+    def fun(X, into):
+        into.append(np.array(X))
+        return ((X - 0.3) ** 2).sum(axis=1)
+
+    budget, pop = 47, 6  # the last generation is cut by the counter
+    books, final = BudgetedObjective(lambda X: fun(X, ours), 3, budget, checkpoint=pop), FinalPopulation()
+    run_de(books, lower, upper, budget=budget, pop_size=pop, rng=np.random.default_rng(11), options={}, final=final)
+    rng = np.random.default_rng(11)
+    differential_evolution(
+        lambda x: fun(np.asarray(x).T, theirs), bounds=list(zip(lower, upper)), maxiter=math.ceil((budget - pop) / pop),
+        init=lower + rng.random((pop, 3)) * (upper - lower), polish=False, vectorized=True, updating="deferred",
+        rng=rng, strategy="best1bin", mutation=(0.5, 1.0), recombination=0.7, tol=0.0, atol=0.0)
+    ours, theirs = np.concatenate(ours), np.concatenate(theirs)
+    assert books.nfev == ours.shape[0] == budget < theirs.shape[0]  # scipy's last generation overruns: the counter cuts it
+    np.testing.assert_array_equal(ours, theirs[:budget])
+    population, costs = final.get()
+    assert population.shape == (pop, 3) and np.all((population >= lower) & (population <= upper))
+
+
+def test_de_does_not_stop_on_scipys_convergence_test_before_the_budget():
+    """tol = atol = 0 (BASELINE_DEFAULTS): costs that differ by a millionth of their mean would satisfy scipy's
+    default tol = 0.01 at once; DE still spends the whole budget."""
+    from fdd_ftc.optim.baselines import FinalPopulation, run_de
+
+    lower, upper = -np.ones(2), np.ones(2)
+    books = BudgetedObjective(lambda X: 1e3 + 1e-3 * (X**2).sum(axis=1), 2, 60, checkpoint=5)
+    run_de(books, lower, upper, budget=60, pop_size=5, rng=np.random.default_rng(0), options={}, final=FinalPopulation())
+    assert books.nfev == 60
