@@ -97,6 +97,21 @@ def compiled(name: str, spec: dict) -> bool:
     return True
 
 
+def _fast_tests_first() -> None:
+    """Run a mutant's tests fastest first (mutmut passes them in set order): pytest stops at the first failure,
+    so a killed mutant is judged sooner; a survivor runs them all either way, and no verdict changes."""
+    from mutmut.runners.harness import PytestRunner
+    from mutmut.state import state
+
+    original = PytestRunner._pytest_args_regular_run
+
+    def ordered(self, tests):
+        durations = state().duration_by_test
+        return original(self, sorted(tests, key=lambda t: (durations.get(t, 0.0), t)) if tests else tests)
+
+    PytestRunner._pytest_args_regular_run = ordered
+
+
 UNDETECTED_CODES = (0, 33)  # mutmut's exit codes of a survived and a no-tests mutant
 
 
@@ -129,6 +144,7 @@ def main(argv: list[str]) -> int:
     # set before mutmut imports the package (numba reads it once); the forked workers inherit it
     os.environ["NUMBA_DISABLE_JIT"] = "0" if jit else "1"
     _enter_group(group)
+    _fast_tests_first()
     if not jit:  # compiled, a kernel's trampoline would be compiled by numba, which cannot call mutmut's dispatch
         file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
     from mutmut.__main__ import cli
