@@ -205,3 +205,36 @@ def test_de_does_not_stop_on_scipys_convergence_test_before_the_budget():
     books = BudgetedObjective(lambda X: 1e3 + 1e-3 * (X**2).sum(axis=1), 2, 60, checkpoint=5)
     run_de(books, lower, upper, budget=60, pop_size=5, rng=np.random.default_rng(0), options={}, final=FinalPopulation())
     assert books.nfev == 60
+
+
+def test_one_candidate_at_a_time_keeps_the_same_books():
+    vec = BudgetedObjective(lambda X: X.sum(axis=1), 2, 3, checkpoint=2)
+    row = BudgetedObjective(lambda x: float(x.sum()), 2, 3, vectorized=False, checkpoint=2)
+    for f in (vec, row):
+        assert f.one([1, 2]) == 3.0  # integer candidates evaluated as floats
+        assert f.best_x.dtype == float and f.best_x.tolist() == [1.0, 2.0]
+        assert f.one(np.array([-1.0, 0.5])) == -0.5 and f.hist_nfev == [2] and f.hist_best == [-0.5]
+        assert f.one(np.array([0.0, 0.0])) == 0.0 and f.nfev == 3 and f.hist_nfev == [2, 3]  # the budget marks
+        with pytest.raises(BudgetExhausted):
+            f.one(np.zeros(2))
+    nan = BudgetedObjective(lambda X: np.full(X.shape[0], np.nan), 1, 5, checkpoint=5)
+    assert nan.one([0.0]) == np.inf and nan.best_f == np.inf
+
+
+def test_one_candidate_refuses_a_vectorised_answer_of_the_wrong_shape():
+    f = BudgetedObjective(lambda X: np.zeros((1, 2)), 2, 5, checkpoint=5)
+    with pytest.raises(UserCodeError) as err:
+        f.one(np.zeros(2))
+    inner = err.value.original
+    assert isinstance(inner, ConfigError) and (inner.field, inner.value) == ("fun", (1, 2))
+    assert inner.rule == "fun(X) must return shape (1,) for X (1, d) (a function of one point needs vectorized=False)"
+    assert f.nfev == 0
+
+
+def test_a_scalar_objective_may_answer_a_one_element_array_or_a_bool():
+    assert _scalar(np.array([[2.5]])) == 2.5 and _scalar(np.array([True])) == 1.0 and _scalar(3) == 3.0
+    for bad, kind in ((np.zeros(2), "ndarray of shape (2,)"), ("x", "str of shape ()"), (np.array(["a"]), "ndarray of shape (1,)")):
+        with pytest.raises(ConfigError) as err:
+            _scalar(bad)
+        assert (err.value.field, err.value.value, err.value.rule) == (
+            "fun", kind, "with vectorized=False fun(x) must return one number")
