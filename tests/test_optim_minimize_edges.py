@@ -238,3 +238,18 @@ def test_a_scalar_objective_may_answer_a_one_element_array_or_a_bool():
             _scalar(bad)
         assert (err.value.field, err.value.value, err.value.rule) == (
             "fun", kind, "with vectorized=False fun(x) must return one number")
+
+
+def test_de_spends_a_budget_beyond_scipys_default_generations_and_never_polishes():
+    """maxiter follows the budget (scipy's default stops at 1000 generations); polish=False: a run that scipy
+    ends early (every cost equal) evaluates nothing more."""
+    from fdd_ftc.optim.baselines import FinalPopulation, run_de
+
+    lower, upper = -np.ones(1), np.ones(1)
+    noise = np.random.default_rng(2)  # noisy costs (as F7's) are never all equal: no early stop
+    long = BudgetedObjective(lambda X: X[:, 0] ** 2 + noise.random(X.shape[0]), 1, 5 * 1003, checkpoint=5)
+    run_de(long, lower, upper, budget=5 * 1003, pop_size=5, rng=np.random.default_rng(1), options={}, final=FinalPopulation())
+    assert long.nfev == 5 * 1003
+    flat = BudgetedObjective(lambda X: np.ones(X.shape[0]), 1, 100, checkpoint=5)
+    run_de(flat, lower, upper, budget=100, pop_size=5, rng=np.random.default_rng(1), options={}, final=FinalPopulation())
+    assert flat.nfev < 100 and flat.nfev % 5 == 0  # whole generations only: no polishing evaluations
