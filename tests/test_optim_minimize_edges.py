@@ -253,3 +253,45 @@ def test_de_spends_a_budget_beyond_scipys_default_generations_and_never_polishes
     flat = BudgetedObjective(lambda X: np.ones(X.shape[0]), 1, 100, checkpoint=5)
     run_de(flat, lower, upper, budget=100, pop_size=5, rng=np.random.default_rng(1), options={}, final=FinalPopulation())
     assert flat.nfev < 100 and flat.nfev % 5 == 0  # whole generations only: no polishing evaluations
+
+
+@pytest.mark.parametrize("method", ["ga", "pso"])
+def test_pymoos_ga_and_pso_are_pymoo_called_directly(method, capsys):
+    """run_pymoo against pymoo's own GA/PSO with the same seed and start: the same points evaluated, in the same
+    order, up to the budget, nothing printed, and the final population read from the algorithm."""
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.algorithms.soo.nonconvex.pso import PSO
+    from pymoo.core.problem import Problem
+    from pymoo.optimize import minimize as pymoo_minimize
+
+    from fdd_ftc.optim.baselines import FinalPopulation, fill_population, run_pymoo
+
+    lower, upper = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
+    x0 = np.array([[0.5, 0.5]])
+    ours, theirs = [], []
+
+    def fun(X, into):
+        into.append(np.array(X))
+        return ((X - 0.2) ** 2).sum(axis=1)
+
+    budget, pop = 37, 6
+    books, final = BudgetedObjective(lambda X: fun(X, ours), 2, budget, checkpoint=pop), FinalPopulation()
+    run_pymoo(method, books, lower, upper, budget=budget, pop_size=pop, seed=5, final=final, x0=x0)
+
+    class Direct(Problem):
+        def __init__(self):
+            super().__init__(n_var=2, n_obj=1, xl=lower, xu=upper)
+
+        def _evaluate(self, x, out, *args, **kwargs):
+            out["F"] = fun(x, theirs)
+
+    start = fill_population(x0, lower, upper, pop, np.random.default_rng(5))
+    algorithm = (GA if method == "ga" else PSO)(pop_size=pop, sampling=start)
+    pymoo_minimize(Direct(), algorithm, termination=("n_eval", budget), seed=5, verbose=False, copy_algorithm=False)
+    ours, theirs = np.concatenate(ours), np.concatenate(theirs)
+    assert ours.shape[0] == books.nfev == budget and np.isin(theirs.shape[0], range(budget, budget + pop))
+    np.testing.assert_array_equal(ours, theirs[:budget])
+    np.testing.assert_array_equal(ours[0], x0[0])  # the start's first row is x0
+    population, costs = final.get()
+    assert population.shape == (pop, 2) and costs.shape == (pop,)
+    assert capsys.readouterr().out == ""
