@@ -361,3 +361,14 @@ def test_a_record_of_two_samples_is_the_start_of_a_longer_one():
     short = make_filter("a_aekf").run(u[:, :2], y[:, :2])
     assert short.shape == (2, 2, long.shape[2])
     np.testing.assert_array_equal(short, long[:, :2])
+
+
+def test_a_step_names_the_input_whose_rows_do_not_match_the_runs():
+    block = make_filter("a_ekf")
+    block.reset(2)
+    for u, y, field in ((np.zeros(3), np.zeros((2, 2)), "u_prev"), (np.zeros((2, 2)), np.zeros(3), "y")):
+        with pytest.raises(ConfigError) as err:
+            block.step(u, y)
+        assert (err.value.field, err.value.value, err.value.rule) == (field, (3,), "must hold one row per run (batch 2)")
+    block.step([[1, 2], [3, 4]], [[0, 0], [0, 0]])  # nested lists of integers: one row per run, as floats
+    assert block.k == 1 and block.x.dtype == float and np.isfinite(block.x).all()
