@@ -159,6 +159,9 @@ def main(out: str) -> int:
                                                if all(v != "not checked" for v in s.values())) or "none"),
         "- modules with mutants not judged yet: " + (", ".join(f"`{m}`" for m, s in sorted(by_module.items())
                                                             if any(v == "not checked" for v in s.values())) or "none"),
+        "- groups that have not run (no mutant of theirs judged, none counted above): "
+        + (", ".join(f"`{g}` ({', '.join(f'`{m}`' for m in spec['modules'])})" for g, spec in groups().items()
+                     if not (GROUPS_ROOT / g / "mutants").is_dir()) or "none"),
         "", "## Runs (wall time)", "",
         *([f"- group `{w['group']}` (`mutmut run {_args(w['args'])}`{', compiled' if w.get('jit') else ''}): "
             f"{w['seconds'] / 60:.1f} min, finished {w['finished']}"
