@@ -295,3 +295,19 @@ def test_pymoos_ga_and_pso_are_pymoo_called_directly(method, capsys):
     population, costs = final.get()
     assert population.shape == (pop, 2) and costs.shape == (pop,)
     assert capsys.readouterr().out == ""
+
+
+def test_a_de_run_stopped_by_the_callback_still_reports_its_last_population():
+    """scipy's own callback keeps DE's population each generation (run_de), so a run that the user's callback
+    stops, inside scipy, still returns the population of its last generation."""
+    stops = []
+
+    def callback(intermediate_result):
+        stops.append(intermediate_result.nfev)
+        return intermediate_result.nfev >= 30
+
+    res = minimize(lambda X: (X**2).sum(axis=1), [(-1.0, 1.0)] * 2, method="de", budget=200, pop_size=10, seed=3,
+                   callback=callback)
+    assert res.nfev == 30 and res.population is not None
+    assert res.population.shape == (10, 2) and res.population_energies.shape == (10,)
+    np.testing.assert_allclose(res.population_energies, (res.population**2).sum(axis=1), rtol=1e-15)
