@@ -372,3 +372,29 @@ def test_a_step_names_the_input_whose_rows_do_not_match_the_runs():
         assert (err.value.field, err.value.value, err.value.rule) == (field, (3,), "must hold one row per run (batch 2)")
     block.step([[1, 2], [3, 4]], [[0, 0], [0, 0]])  # nested lists of integers: one row per run, as floats
     assert block.k == 1 and block.x.dtype == float and np.isfinite(block.x).all()
+
+
+class _MinimalModel:
+    """The least a model needs (n, n_meas, augmented, predict): no n_input, so u is not read."""
+
+    n, n_meas, augmented = 2, 1, False
+
+    def predict(self, x, u):
+        return x.copy(), np.broadcast_to(np.eye(2), (x.shape[0], 2, 2)).copy()
+
+
+def test_a_model_without_n_input_takes_any_input_columns():
+    from fdd_ftc.estimation.single import SingleRunFilter
+
+    block = AdaptiveEKF(_MinimalModel(), x0=np.zeros(2))
+    res = run_filter(block, np.zeros((1, 3, 5)), np.zeros((1, 3, 1)), Te=1e-3)
+    assert res.x_hat.shape == (1, 3, 2) and res.n_state == 2
+    view = SingleRunFilter(AdaptiveEKF(_MinimalModel(), x0=np.zeros(2)))
+    view.predict()  # no u: one zero input, which the model ignores
+    np.testing.assert_array_equal(view.x, np.zeros((2, 1)))
+
+
+def test_the_result_keeps_float_times_and_the_state_size_without_rho():
+    res = run_filter("aekf", np.zeros((1, 3, 2)), np.zeros((1, 3, 2)), Te=1e-3, t=[0, 1, 2])
+    assert res.t.dtype == float and res.t.tolist() == [0.0, 1.0, 2.0]
+    assert res.n_state == 4 and res.states.shape == (1, 3, 4)  # x̂ holds 6 entries, the last 2 the ρ̂
