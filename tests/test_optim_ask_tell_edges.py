@@ -64,3 +64,11 @@ def test_result_says_whether_the_budget_was_used_and_matches_minimize():
     want = minimize(sphere, BOUNDS, method="it2fsbo", pop_size=6, budget=30, seed=2)
     assert (res.status, res.message) == (want.status, want.message) == (0, "evaluation budget used")
     assert res.fun == want.fun and np.array_equal(res.x, want.x) and res.nfev == 30
+
+
+def test_ask_tell_starts_from_seed_0():
+    plain, zero = ask_tell("sbo", [(-1.0, 1.0)] * 2, pop_size=5), ask_tell("sbo", [(-1.0, 1.0)] * 2, pop_size=5, seed=0)
+    one = ask_tell("sbo", [(-1.0, 1.0)] * 2, pop_size=5, seed=1)
+    first = plain.ask()
+    np.testing.assert_array_equal(first, zero.ask())
+    assert not np.array_equal(first, one.ask())

@@ -311,3 +311,31 @@ def test_a_de_run_stopped_by_the_callback_still_reports_its_last_population():
     assert res.nfev == 30 and res.population is not None
     assert res.population.shape == (10, 2) and res.population_energies.shape == (10,)
     np.testing.assert_allclose(res.population_energies, (res.population**2).sum(axis=1), rtol=1e-15)
+
+
+def test_a_wrong_number_of_costs_is_named_with_its_shape():
+    with pytest.raises(ConfigError) as err:
+        clean_costs([1.0, 2.0, 3.0], 2)
+    assert (err.value.field, err.value.value, err.value.rule) == (
+        "fun", (3,), "fun(X) must return shape (2,) for X with 2 rows (a function of one point needs vectorized=False)")
+
+
+def test_a_scalar_objective_may_return_any_real_number():
+    from fractions import Fraction
+
+    assert _scalar(Fraction(1, 4)) == 0.25 and _scalar(np.float32(0.5)) == 0.5
+
+
+def test_gamma_zero_is_refused_by_the_gamma_check_itself():
+    with pytest.raises(ConfigError) as err:
+        sbo_settings("it2fsbo", {"gamma": 0.0})
+    assert (err.value.field, err.value.value, err.value.rule) == ("gamma", 0.0, "a finite value > 0")
+
+
+def test_each_method_names_its_library_and_version():
+    import fdd_ftc
+    from fdd_ftc.optim.baselines import implementation, library_of
+
+    assert library_of("sbo") == ("fdd_ftc", fdd_ftc.__version__) == (implementation("it2fsbo").library,
+                                                                     implementation("it2fsbo").version)
+    assert library_of("ga")[0] == "mealpy" and library_of("ga", "pymoo")[0] == "pymoo" and library_of("de")[0] == "scipy"
