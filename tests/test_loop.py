@@ -392,7 +392,8 @@ def test_peak_memory_per_run_step_of_the_closed_loop_is_bounded():
 
     sc = example().with_(horizon=2.0, seeds=tuple(range(40)))
     blocks = dict(estimator=make_filter("a_aekf"), decision=ThresholdDecision(), feedback="estimate")
-    simulate(sc.with_(horizon=0.01), make_controller("ntsc_ftc"), **blocks)  # compile outside the measurement
+    # compile outside the measurement, the batch split over threads included (D42: 40 runs x a 256-sample chunk)
+    simulate(sc.with_(horizon=0.3), make_controller("ntsc_ftc"), **blocks)
     tracemalloc.start()
     r = simulate(sc, make_controller("ntsc_ftc"), **blocks)
     peak = tracemalloc.get_traced_memory()[1]
