@@ -12,20 +12,15 @@ Component (one kernel call per step through the closed-loop block's ``step``):
 Ratios (peer time / our time, higher is better) are stored in ``benchmark.extra_info`` by the harness.
 """
 
-import tomllib
-import tracemalloc
-from pathlib import Path
-
 import numpy as np
 import pytest
-from harness import compare, filterpy_bare_step
+from harness import compare, filterpy_bare_step, peak_memory
 
 from fdd_ftc.estimation import make_filter, run_filter
 
 TE = 1e-3
 ENTRY_SAMPLES = {1: 2000, 1000: 200}  # batch -> samples of the record (20 MB of outputs at batch 1000)
 MEMORY_BATCH, MEMORY_SAMPLES = 200, 2001  # as simulate's memory case (bench_loop.py)
-TARGETS = tomllib.loads(Path(__file__).with_name("targets.toml").read_text())
 
 
 def _record(batch: int, samples: int):
@@ -53,26 +48,13 @@ def test_run_filter_peak_memory(benchmark):
     """Peak traced memory (tracemalloc) of one ``run_filter`` call, A-AEKF, per run-step: the packed outputs
     (``FilterResult``'s arrays are views of them, the guard flags two bools) are what it must hold."""
     u, y = _record(MEMORY_BATCH, MEMORY_SAMPLES)
-    run_filter("a_aekf", u[:2], y[:2], Te=TE)  # compile outside the measurement
-
-    def measured():
-        tracemalloc.start()
-        try:
-            result = run_filter("a_aekf", u, y, Te=TE)
-            return tracemalloc.get_traced_memory()[1], result
-        finally:
-            tracemalloc.stop()
-
-    peak, result = benchmark.pedantic(measured, rounds=1, iterations=1)
+    run_filter("a_aekf", u, y, Te=TE)  # compile outside the measurement, the split over threads included (D42)
     run_steps = MEMORY_BATCH * MEMORY_SAMPLES
     outputs = make_filter("a_aekf").width * 8 + 2  # bytes per run-step of the packed rows and the two guard flags
+    peak, result = peak_memory(benchmark, "run_filter_peak_memory", lambda: run_filter("a_aekf", u, y, Te=TE),
+                               run_steps, outputs_bytes_per_run_step=outputs)
     assert peak >= outputs * run_steps  # the returned arrays were allocated inside the measurement: it traced them
     assert result.x_hat.base is not None  # a view of the packed rows, not a copy
-    per = peak / run_steps
-    key = "run_filter_peak_memory"
-    benchmark.extra_info.update({"key": key, "bytes_per_run_step": per, "outputs_bytes_per_run_step": outputs,
-                                 "bytes_max": TARGETS[key]["bytes_max"]})
-    assert per <= TARGETS[key]["bytes_max"], f"{per:.0f} bytes per run-step"
 
 
 def _stepping_filter(batch: int, name: str = "a_aekf"):

@@ -17,13 +17,9 @@ The peer is filterpy's ``ExtendedKalmanFilter`` with 6 states and 2 measurements
 and the peer's time per run-step and the ratio peer / ours.
 """
 
-import tomllib
-import tracemalloc
-from pathlib import Path
-
 import numpy as np
 import pytest
-from harness import compare, filterpy_bare_step
+from harness import compare, filterpy_bare_step, peak_memory
 
 from fdd_ftc.control.ftc import make_controller
 from fdd_ftc.estimation.decision import ThresholdDecision
@@ -34,7 +30,6 @@ from fdd_ftc.paper_scenarios import E3_FAULTS
 SAMPLES = 512  # one simulate call: a horizon of 0.511 s at Te = 1 ms (two noise chunks)
 MEMORY_BATCH, MEMORY_SAMPLES = 200, 2001  # issue 15's memory case, 2 s instead of 20 s (the bound is per run-step)
 WARMUP_STEPS = 5  # component step: past the filter's first (update-free) call
-TARGETS = tomllib.loads(Path(__file__).with_name("targets.toml").read_text())
 
 
 def closed_loop(batch: int, samples: int = SAMPLES):
@@ -62,24 +57,11 @@ def test_simulate_closed_loop(benchmark, batch):
 def test_simulate_peak_memory(benchmark):
     run, run_steps = closed_loop(MEMORY_BATCH, samples=MEMORY_SAMPLES)
     run()  # compile outside the measurement
-
-    def measured():
-        tracemalloc.start()
-        try:
-            result = run()
-            return tracemalloc.get_traced_memory()[1], result
-        finally:
-            tracemalloc.stop()
-
-    peak, result = benchmark.pedantic(measured, rounds=1, iterations=1)
+    peak, result = peak_memory(benchmark, "simulate_closed_loop_peak_memory", run, run_steps)
     stored = sum(a.nbytes for a in (result.x, result.y, result.u_applied, result.x_hat, result.rho_hat, result.flags,
                                     *result.extras.values()))
+    benchmark.extra_info["stored_bytes_per_run_step"] = stored / run_steps
     assert peak >= stored  # the returned arrays were allocated inside the measurement: it traced them
-    per = peak / run_steps
-    key = "simulate_closed_loop_peak_memory"
-    benchmark.extra_info.update({"key": key, "bytes_per_run_step": per, "stored_bytes_per_run_step": stored / run_steps,
-                                 "bytes_max": TARGETS[key]["bytes_max"]})
-    assert per <= TARGETS[key]["bytes_max"], f"{per:.0f} bytes per run-step"
 
 
 def closed_loop_step(batch: int):

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import time
 import tomllib
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
 FLOORS_FILE = Path(__file__).with_name("floors.toml")
+TARGETS = tomllib.loads(Path(__file__).with_name("targets.toml").read_text())
 
 
 def floors() -> dict[str, float]:
@@ -82,3 +84,22 @@ def filterpy_bare_step(dim_x: int = 6, dim_z: int = 2):
         ekf.update(z, HJacobian=jac, Hx=hx)
 
     return step
+
+
+def peak_memory(benchmark, key: str, call, run_steps: int, **extra):
+    """``(peak, result)`` of one ``call()`` traced by tracemalloc (compile before: the compiler's allocations
+    would be traced too). Records the peak per run-step (and ``extra``) in ``benchmark.extra_info`` and fails
+    above ``bytes_max`` of ``targets.toml`` for ``key``."""
+    def measured():
+        tracemalloc.start()
+        try:
+            result = call()
+            return tracemalloc.get_traced_memory()[1], result
+        finally:
+            tracemalloc.stop()
+
+    peak, result = benchmark.pedantic(measured, rounds=1, iterations=1)
+    per, bound = peak / run_steps, TARGETS[key]["bytes_max"]
+    benchmark.extra_info.update({"key": key, "bytes_per_run_step": per, "bytes_max": bound, **extra})
+    assert per <= bound, f"{per:.0f} bytes per run-step"
+    return peak, result
