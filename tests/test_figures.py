@@ -122,6 +122,21 @@ def test_drawing_twice_gives_identical_bytes(sims, figures):
         assert png_bytes(fig) == png_bytes(again[name]), name
 
 
+def test_one_draw_gives_the_bytes_of_matplotlibs_own_savefig(sims):
+    """png_bytes draws once and writes the buffer; matplotlib's path (lay out without rendering, then savefig,
+    which draws again) must give the same PNG for every figure."""
+    ours, theirs = all_figures(sims), all_figures(sims)
+    for name, fig in theirs.items():
+        meta = {"Software": None, "Description": fig.get_label()}
+        fig.draw_without_rendering()
+        fig.set_layout_engine("none")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=canvas.DPI, metadata=meta)
+        expected = buf.getvalue()
+        assert len(expected) <= MAX_BYTES, name  # the palette path is not what this compares
+        assert png_bytes(ours[name]) == expected, name
+
+
 def test_bytes_do_not_depend_on_the_process(figures):
     """A fresh interpreter with another hash seed draws the same tuning figure, byte for byte."""
     code = (

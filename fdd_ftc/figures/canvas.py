@@ -18,7 +18,9 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
+import matplotlib.image
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..atomic import atomic_path
@@ -113,14 +115,16 @@ def png_bytes(fig: Figure, caption: str | None = None) -> bytes:
     meta = {"Software": None}
     if caption:
         meta["Description"] = caption
-    # constrained layout moves the axes a little on every draw; run it once without rendering and freeze the
-    # positions it found, so drawing the same figure again gives the same bytes as drawing a fresh copy once
-    # (the same bytes as rendering twice, the first time to lay out, at a fraction of the cost)
+    # one Agg draw lays the figure out (constrained layout runs at the start of a draw) and renders it; the
+    # positions it found are then frozen, because constrained layout moves the axes a little on every draw: drawing
+    # the same figure again gives the same bytes as drawing a fresh copy once. (savefig would draw a second time;
+    # the PNG is written from this draw's buffer as savefig's Agg path writes it: `image.imsave`, same bytes.)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
     if fig.get_layout_engine() is not None:
-        fig.draw_without_rendering()
         fig.set_layout_engine("none")
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata=meta)
+    matplotlib.image.imsave(buf, canvas.buffer_rgba(), format="png", origin="upper", dpi=DPI, metadata=meta)
     data = buf.getvalue()
     if len(data) > MAX_BYTES:
         data = _palette_png(data, meta)
