@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from fdd_ftc.errors import ConfigError
-from fdd_ftc.estimation.linalg import as_covariance, is_positive_definite_reference
+import warnings
+
+from fdd_ftc.estimation.linalg import as_covariance, is_positive_definite_reference, solve_each
 
 
 def cholesky_ok(A):
@@ -33,6 +35,34 @@ def test_the_relative_shift_adds_tau_times_the_largest_diagonal():
     # the shift is 1e-3 * max |A_ii| per run: it lifts -1e-3 to 0 (not > 0) in the first, to 3e-3 in the second
     np.testing.assert_array_equal(is_positive_definite_reference(A, 1e-3), [False, True])
     np.testing.assert_array_equal(is_positive_definite_reference(A), [False, False])
+
+
+def test_the_relative_shift_on_a_small_matrix_is_not_floored_at_one():
+    # max |A_ii| = 1e-3: the shift 1e-3 * 1e-3 = 1e-6 lifts -5e-7 above 0 but not -5e-6 (a floor of 1 would lift both)
+    A = np.array([[[1e-3, 0.0], [0.0, -5e-7]], [[1e-3, 0.0], [0.0, -5e-6]]])
+    np.testing.assert_array_equal(is_positive_definite_reference(A, 1e-3), [True, False])
+
+
+def test_overflowing_or_infinite_entries_give_a_verdict_without_a_warning():
+    # the elimination of these overflows (1e300 * 1e300) or meets inf - inf; the verdict is still per run, silently
+    A = np.array([[[1.0, 1e300], [1e300, 1.0]], [[np.inf, np.inf], [np.inf, np.inf]], [[2.0, 0.0], [0.0, 3.0]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ok = is_positive_definite_reference(A)
+    assert ok[0] == cholesky_ok(A[0]) and not ok[0] and ok[2]
+
+
+def test_solve_each_solves_the_regular_runs_when_one_is_singular():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(4, 3, 3)) + 3 * np.eye(3)
+    A[2] = 0.0  # singular: np.linalg.solve of the whole batch raises, so every run is solved alone
+    B = rng.normal(size=(4, 3, 2))
+    x = solve_each(A, B)
+    assert x.shape == (4, 3, 2)
+    for b in (0, 1, 3):
+        np.testing.assert_allclose(x[b], np.linalg.solve(A[b], B[b]), rtol=1e-12)
+    assert np.isnan(x[2]).all()
+    np.testing.assert_allclose(solve_each(A[[0, 1]], B[[0, 1]]), np.linalg.solve(A[[0, 1]], B[[0, 1]]), rtol=1e-12)
 
 
 # -- as_covariance: every form it takes and every refusal, with field, value and rule (issue 17) ---------------------

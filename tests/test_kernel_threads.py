@@ -127,3 +127,21 @@ def test_no_split_in_a_child_forked_after_the_pool_started(monkeypatch):
     answer = os.read(read, 1)
     os.waitpid(pid, 0)
     assert answer == bytes([1])
+
+
+def test_run_filter_splits_its_runs_not_its_states_and_a_single_run_not_at_all(monkeypatch, split_counts):
+    monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 16)
+    u, y = _records()
+    run_filter("a_aekf", u, y, Te=1e-3)  # 7 runs of 6 states: one slice per run (16 threads), not per state
+    assert split_counts == [("ekf_steps_split", RUNS)]
+    split_counts.clear()
+    run_filter("a_aekf", u[:1], y[:1], Te=1e-3)  # one run: the serial kernel, the split kernel never entered
+    assert split_counts == []
+
+
+def test_the_slice_count_is_a_whole_number(monkeypatch):
+    monkeypatch.setattr(threads, "_single", False)
+    monkeypatch.setattr(threads, "_pool_pid", None)
+    monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 8)
+    n = threads.parts(10, threads.MIN_RUN_STEPS_PER_PART // 4)  # 2.5 slices' worth of run-steps: 2 slices
+    assert n == 2 and isinstance(n, int)

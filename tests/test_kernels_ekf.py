@@ -119,3 +119,47 @@ def test_a_singular_innovation_covariance_gives_nan_not_an_exception():
         ref.step_reference(u[0], y[0])
     assert not np.isfinite(fast.x).all()
     np.testing.assert_array_equal(np.isfinite(fast.x), np.isfinite(ref.x))
+
+
+# -- the guard's pieces, called on their own (issue 17: survivors of `make mutants`) ------------------------------
+
+def _python(kernel):
+    """The kernel's Python source (``py_func``; the function itself under NUMBA_DISABLE_JIT): no compile."""
+    return getattr(kernel, "py_func", kernel)
+
+
+def _adapt(X, U, guard, trigger):
+    from fdd_ftc.kernels import ekf_step as ks
+
+    k = X.shape[0]
+    return _python(ks._adapt)(X, U, np.zeros((k, k)), np.zeros(k), 0.5, guard, trigger, np.zeros(k), 0.0, np.eye(k),
+                              np.ones((k, k)), False, np.empty((k, k)), np.empty((k, k)))
+
+
+def test_the_negative_diagonal_trigger_fires_below_zero_not_at_zero():
+    from fdd_ftc.kernels import ekf_step as ks
+
+    X = np.eye(2)  # (1 - 0.5) I + 0.5 diag(-1, 1) = diag(0, 1): a zero diagonal, not a negative one
+    assert not _adapt(X, np.diag([-1.0, 1.0]), ks.GUARD_BIASED, ks.TRIGGER_NEG_DIAG)
+    np.testing.assert_array_equal(X, np.diag([0.0, 1.0]))
+    X = np.eye(2)  # diag(-0.25, 1): fires; the biased update 0.5 I + 0.5 v vT (v = 0) replaces it
+    assert _adapt(X, np.diag([-1.5, 1.0]), ks.GUARD_BIASED, ks.TRIGGER_NEG_DIAG)
+    np.testing.assert_array_equal(X, 0.5 * np.eye(2))
+
+
+def test_eig_clip_floors_at_a_fraction_of_the_largest_eigenvalue_and_returns_an_exactly_symmetric_matrix():
+    from fdd_ftc.kernels import ekf_step as ks
+
+    rng = np.random.default_rng(11)
+    for k in (3, 4, 5):
+        for _ in range(20):
+            V, _r = np.linalg.qr(rng.normal(size=(k, k)))
+            lam = np.r_[-1.0, 1e-3 * rng.uniform(0.5, 1.0, k - 2), 1e6]
+            X = (V * lam) @ V.T
+            X = 0.5 * (X + X.T)
+            _python(ks._eig_clip)(X, 0.0)
+            assert np.array_equal(X, X.T)  # bit for bit: P, Q, R stay symmetric (D11)
+            w = np.linalg.eigvalsh(X)
+            floor = ks.EIG_CLIP_REL * 1e6  # f = max(floor, EIG_CLIP_REL * max eigenvalue), not of the second largest
+            np.testing.assert_allclose(w[0], floor, rtol=1e-3)
+            np.testing.assert_allclose(w[1:], np.sort(lam[1:]), rtol=1e-6)
