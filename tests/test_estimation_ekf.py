@@ -398,3 +398,117 @@ def test_the_result_keeps_float_times_and_the_state_size_without_rho():
     res = run_filter("aekf", np.zeros((1, 3, 2)), np.zeros((1, 3, 2)), Te=1e-3, t=[0, 1, 2])
     assert res.t.dtype == float and res.t.tolist() == [0.0, 1.0, 2.0]
     assert res.n_state == 4 and res.states.shape == (1, 3, 4)  # x̂ holds 6 entries, the last 2 the ρ̂
+
+
+# -- the settings reach the block; masks, floors, the numpy divergence test (issue 17: `make mutants` survivors) ------
+
+def test_filter_config_builds_a_block_with_every_setting_it_holds():
+    from fdd_ftc.estimation.ekf import q_mask
+    from fdd_ftc.params import ArmParams
+
+    params = ArmParams(m1=1.5, m2=0.7)
+    cfg = FilterConfig(name="a_aekf", Te=2e-3, b=0.97, x0=(0, 0, 1, 0, 0, 0), P0=2.0, Q0=1e-6, R0=1e-5, guard="biased",
+                       guard_trigger="neg_diag", guard_floor=1e-7, q_shape="velocity", adapt="q",
+                       block_extras=("nis",), params=params)
+    f = cfg.build()
+    assert (f.name, f.b, f.guard, f.guard_trigger, f.guard_floor, f.q_shape, f.adapt, f.block_extras) == \
+        ("a_aekf", 0.97, "biased", "neg_diag", 1e-7, "velocity", "q", ("nis",))
+    assert f.adaptive and f.augmented
+    assert f.model.Te == 2e-3 and f.model.params == params
+    assert f.x0.dtype == np.float64 and f.x0.tolist() == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]  # integers given, floats kept
+    np.testing.assert_array_equal(f.P0, 2.0 * np.eye(6))
+    np.testing.assert_array_equal(f._q_mask, q_mask("velocity", 6, 2, True))
+    np.testing.assert_array_equal(f._floor_q, np.full(6, 1e-7))
+    from fdd_ftc.arm.analytic import analytic_arm
+
+    on_arm = FilterConfig(name="ekf", Te=2e-3, arm=analytic_arm(params)).build()  # the EulerModel path
+    assert on_arm.model.Te == 2e-3 and on_arm.name == "ekf" and not on_arm.adaptive
+
+
+def test_q_masks_by_hand():
+    from fdd_ftc.estimation.ekf import q_mask
+
+    assert q_mask("full", 6, 2, True) is None
+    np.testing.assert_array_equal(q_mask("diagonal", 6, 2, True), np.eye(6))
+    vel = np.zeros((6, 6))
+    vel[2:4, 2:4] = 1.0  # velocities with each other
+    vel[4:, 4:] = 1.0  # ρ with ρ; positions and the velocity-ρ cross terms stay at Q̂0
+    np.testing.assert_array_equal(q_mask("velocity", 6, 2, True), vel)
+    np.testing.assert_array_equal(q_mask("velocity", 4, 2, False), vel[:4, :4])
+    for n, augmented, states in ((5, False, ""), (7, True, ", ρ (m)")):
+        with pytest.raises(ConfigError) as err:
+            q_mask("velocity", n, 2, augmented)
+        assert (err.value.field, err.value.value) == ("filter.q_shape", "velocity")
+        assert err.value.rule == (f"'velocity' needs states [positions (m), velocities (m){states}] with m = 2; "
+                                  f"this model has n = {n}")
+
+
+def test_guard_floors_from_the_setting_the_diagonal_or_the_smallest_eigenvalue():
+    from fdd_ftc.estimation.ekf import _floors
+
+    d, e = _floors(1e-7, np.diag([3.0, 1.0, 2.0]))
+    assert d.dtype == np.float64 and d.tolist() == [1e-7] * 3 and e == 1e-7
+    d, e = _floors(None, np.diag([3.0, 1.0, 2.0]))
+    assert d.tolist() == [3.0, 1.0, 2.0] and e == 1.0
+    d, e = _floors(None, np.array([[2.0, 1.0], [1.0, 2.0]]))  # not diagonal: eigenvalues 1 and 3
+    assert d.tolist() == [2.0, 2.0] and e == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_block_steps_through_the_compiled_kernel(monkeypatch):
+    from fdd_ftc import kernels
+    from fdd_ftc.estimation import ekf as ekf_module
+
+    if not kernels.ENABLED:
+        pytest.skip("FDD_FTC_NO_NUMBA=1: no compiled path")
+    calls = []
+    real = ekf_module.run_ekf_steps
+    monkeypatch.setattr(ekf_module, "run_ekf_steps", lambda *a: (calls.append(a[16]), real(*a))[1])
+    f = make_filter("a_aekf")
+    f.reset(2)
+    f.step(np.zeros((2, 2)), np.zeros((2, 2)))
+    assert calls == [1]  # one sample, through the kernel (the numpy reference is the definition it is tested against)
+
+
+def _reference_block(batch=3):
+    f = make_filter("a_aekf")
+    f.reset(batch)
+    return f
+
+
+@pytest.mark.parametrize("name, run", [("x", 1), ("P", 0), ("Q", 2), ("R", 1)])
+def test_the_numpy_divergence_test_stops_a_run_with_any_non_finite_estimate(name, run):
+    f = _reference_block()
+    f.k = 5
+    getattr(f, name)[run, 0, ...] = np.inf  # that run's first row of x, P, Q or R; the others stay finite
+    f._stop_diverged(np.ones(3, dtype=bool))
+    assert f.diverged_k.tolist() == [5 if b == run else -1 for b in range(3)]
+    assert np.isnan(f.x[run]).all() and np.isfinite(np.delete(f.x, run, axis=0)).all()
+
+
+def test_the_numpy_divergence_test_allows_a_relative_tolerance_on_p():
+    from fdd_ftc.estimation.ekf import DIVERGENCE_TOL
+
+    f = _reference_block(2)
+    f.k = 3
+    f.P[0] = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -0.5 * DIVERGENCE_TOL])  # within τ · max P_ii of PD: kept
+    f.P[1] = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -2.0 * DIVERGENCE_TOL])  # beyond it: stopped
+    f._stop_diverged(np.ones(2, dtype=bool))
+    assert f.diverged_k.tolist() == [-1, 3]
+
+
+@pytest.mark.parametrize("where", ["state", "measurement"])
+def test_the_numpy_step_stops_a_diverging_run_without_a_warning(monkeypatch, where):
+    from fdd_ftc import kernels
+
+    monkeypatch.setattr(kernels, "ENABLED", False)  # the numpy reference path (predict_reference, update_reference)
+    f = _reference_block()
+    y = np.zeros((3, 2))
+    if where == "state":
+        f.x[1, 0] = np.inf  # sin(inf) in the prediction
+    else:
+        y[1] = 1e300  # ξ ξᵀ overflows in R̂'s update
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        f.step(np.zeros((3, 2)), y)
+        f.step(np.zeros((3, 2)), np.zeros((3, 2)))  # the stopped run computes on NaN, silently
+    assert f.diverged_k[1] >= 1 and (f.diverged_k[[0, 2]] == -1).all()

@@ -568,7 +568,8 @@ class AdaptiveEKF:
         self.guard_r = np.zeros(B, dtype=bool)
         self.guard_q = np.zeros(B, dtype=bool)
         if self.adaptive:
-            self._adapt_reference(np.flatnonzero(upd), xi, dx, HPHt, pred.FPFt)
+            with np.errstate(all="ignore"):  # a diverging run's ξ ξᵀ may overflow: it is stopped just below, silently
+                self._adapt_reference(np.flatnonzero(upd), xi, dx, HPHt, pred.FPFt)
         self._stop_diverged(alive)
         return Update(K=K, S=S, innovation=self.innovation.copy())
 
