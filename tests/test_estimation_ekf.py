@@ -512,3 +512,14 @@ def test_the_numpy_step_stops_a_diverging_run_without_a_warning(monkeypatch, whe
         f.step(np.zeros((3, 2)), y)
         f.step(np.zeros((3, 2)), np.zeros((3, 2)))  # the stopped run computes on NaN, silently
     assert f.diverged_k[1] >= 1 and (f.diverged_k[[0, 2]] == -1).all()
+
+
+def test_run_filter_keeps_a_models_own_state_count_and_float_times():
+    from fdd_ftc.estimation.models import LinearModel
+
+    A = np.array([[1.0, 0.01, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.9]])  # three states, one measured
+    block = AdaptiveEKF(LinearModel(A=A, n_meas=1), x0=np.zeros(3), R0=1e-4)
+    rng = np.random.default_rng(2)
+    res = run_filter(block, np.zeros((2, 40, 1)), rng.normal(0.0, 1e-2, (2, 40, 1)), Te=0.01, t=np.arange(40))
+    assert res.n_state == 3 and res.states.shape == (2, 40, 3) and res.rho_hat is None
+    assert res.t.dtype == np.float64 and res.t[-1] == 39.0  # integer times are kept as floats

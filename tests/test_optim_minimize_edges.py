@@ -339,3 +339,203 @@ def test_each_method_names_its_library_and_version():
     assert library_of("sbo") == ("fdd_ftc", fdd_ftc.__version__) == (implementation("it2fsbo").library,
                                                                      implementation("it2fsbo").version)
     assert library_of("ga")[0] == "mealpy" and library_of("ga", "pymoo")[0] == "pymoo" and library_of("de")[0] == "scipy"
+
+
+# -- refusals, messages and the in-progress result (issue 17: `make mutants` survivors) -----------------------------
+
+def _sphere(X):
+    return (np.asarray(X) ** 2).sum(axis=-1)
+
+
+BOX = [(-1.0, 1.0)] * 2
+
+
+@pytest.mark.parametrize("kwargs, field, value, rule", [
+    (dict(fun=3), "fun", 3, "a callable"),
+    (dict(budget=9, pop_size=10), "budget", 9, "an integer >= pop_size (10)"),
+    (dict(callback="every"), "callback", "every", "a callable or None"),
+])
+def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule):
+    call = dict(fun=_sphere, bounds=BOX, method="sbo", budget=50, pop_size=10)
+    call.update(kwargs)
+    with pytest.raises(ConfigError) as err:
+        minimize(call.pop("fun"), call.pop("bounds"), **call)
+    assert (err.value.field, err.value.value, err.value.rule) == (field, value, rule)
+
+
+def test_a_budget_of_one_population_is_allowed():
+    res = minimize(_sphere, BOX, method="sbo", budget=10, pop_size=10)
+    assert res.nfev == 10 and res.status == 0
+
+
+def test_the_documented_defaults():
+    import inspect
+
+    params = inspect.signature(minimize).parameters
+    assert (params["budget"].default, params["pop_size"].default, params["seed"].default) == (25_000, 50, 0)
+    assert params["library"].default is None and params["vectorized"].default is True
+    doc = minimize.__doc__
+    assert "``>= 5``" in doc and "D20" in doc
+
+
+def test_a_generator_seed_gives_a_library_the_first_32_bit_integer_it_draws():
+    from fdd_ftc.optim.minimize import as_int_seed
+
+    assert as_int_seed(np.random.default_rng(5)) == int(np.random.default_rng(5).integers(2**32))
+    assert as_int_seed(7) == 7
+    a = minimize(_sphere, BOX, method="ga", budget=40, pop_size=10, seed=np.random.default_rng(5))
+    b = minimize(_sphere, BOX, method="ga", budget=40, pop_size=10, seed=int(np.random.default_rng(5).integers(2**32)))
+    assert a.x.tolist() == b.x.tolist() and a.fun == b.fun
+
+
+@pytest.mark.parametrize("method", ["ga", "pso"])
+def test_minimize_with_pymoo_runs_the_method_asked_for(method):
+    from fdd_ftc.optim.baselines import FinalPopulation, run_pymoo
+
+    seen = []
+    res = minimize(lambda X: (seen.append(np.array(X)), _sphere(X))[1], BOX, method=method, library="pymoo",
+                   budget=37, pop_size=6, seed=5)
+    direct = []
+    books = BudgetedObjective(lambda X: (direct.append(np.array(X)), _sphere(X))[1], 2, 37, checkpoint=6)
+    run_pymoo(method, books, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), budget=37, pop_size=6, seed=5,
+              final=FinalPopulation())
+    np.testing.assert_array_equal(np.concatenate(seen), np.concatenate(direct))  # the same points, the same method
+    assert res.nfev == 37
+
+
+def test_callbacks_see_an_in_progress_result_and_both_ways_to_stop_are_told_apart():
+    seen = []
+    minimize(_sphere, BOX, method="sbo", budget=30, pop_size=10, callback=lambda r: seen.append(r))
+    assert [(r.status, r.message, r.success) for r in seen] == [(-1, "in progress", True)] * len(seen) and seen
+
+    def raise_stop(r):
+        raise StopIteration
+
+    res = minimize(_sphere, BOX, method="sbo", budget=30, pop_size=10, callback=raise_stop)
+    assert (res.status, res.message, res.success) == (99, "`callback` raised `StopIteration`.", False)
+    res = minimize(_sphere, BOX, method="sbo", budget=30, pop_size=10, callback=lambda r: True)
+    assert (res.status, res.message, res.success) == (99, "stopped by callback (it returned True)", False)
+
+
+def test_a_library_that_stops_before_the_budget_is_reported_as_such():
+    flat = lambda X: np.ones(len(X))  # noqa: E731 (DE's population converges at once: scipy stops by itself)
+    res = minimize(flat, [(-1.0, 1.0)], method="de", budget=101, pop_size=5)
+    assert res.nfev < 101 and (res.status, res.message) == (1, "scipy stopped by itself before the budget")
+    one_left = minimize(flat, [(-1.0, 1.0)], method="de", budget=res.nfev + 1, pop_size=5)  # stops 1 evaluation short
+    assert one_left.nfev == res.nfev and one_left.status == 1
+
+
+def test_a_baselines_options_reach_its_library():
+    plain = minimize(_sphere, BOX, method="ga", budget=60, pop_size=10, seed=3)
+    tuned = minimize(_sphere, BOX, method="ga", budget=60, pop_size=10, seed=3, pc=0.5, pm=0.3)
+    assert tuned.nfev == plain.nfev == 60 and tuned.x.tolist() != plain.x.tolist()
+
+
+def test_gamma_must_be_positive():
+    with pytest.raises(ConfigError) as err:
+        sbo_settings("it2fsbo", {"gamma": 0.0})
+    assert (err.value.field, err.value.value, err.value.rule) == ("gamma", 0.0, "a finite value > 0")
+
+
+@pytest.mark.parametrize("pop_size, options, field, rule", [
+    (9, {}, "pop_size", "mealpy's GA needs pop_size >= 10 (its survivor step draws a tournament of int(0.1 * "
+                        "pop_size) members); or library='pymoo'"),
+    (10, {"k_way": 0.1}, "options[k_way]", "mealpy's GA draws two parents from a tournament of int(k_way * "
+                                           "pop_size) members: needs k_way >= 0.2 at pop_size = 10"),
+    (10, {"k_way": 1.0}, "options[k_way]", "a fraction of the population in (0, 1) (mealpy's GA tournament)"),
+    (10, {"selection": "roulette"}, "options[selection]", "not 'roulette': mealpy 3's wheel gives the worst members "
+     "probability 0 and redraws until the two parents differ, which never ends once all but one member tie at the "
+     "worst cost; use 'tournament' (default) or 'random'"),
+])
+def test_mealpys_ga_is_refused_what_would_fail_inside_mealpy(pop_size, options, field, rule):
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, BOX, method="ga", budget=60, pop_size=pop_size, **options)
+    assert (err.value.field, err.value.rule) == (field, rule)
+
+
+@pytest.mark.parametrize("pop_size, options", [(10, {}), (20, {"k_way": 0.1}), (10, {"selection": "random"})])
+def test_mealpys_ga_runs_at_the_smallest_sizes_allowed(pop_size, options):
+    res = minimize(_sphere, BOX, method="ga", budget=60, pop_size=pop_size, **options)
+    assert res.nfev == 60 and res.status == 0
+
+
+# -- the benchmark functions' refusals and the baselines' plumbing (issue 17: `make mutants` survivors) ------------
+
+def test_benchmark_function_refusals_name_field_value_and_rule():
+    from fdd_ftc.optim.functions import get_function
+
+    with pytest.raises(ConfigError) as err:
+        get_function("F99")
+    assert (err.value.field, err.value.value, err.value.rule) == ("function", "F99", f"one of {', '.join(FUNCTIONS)}")
+    for bad in (np.zeros((2, 2, 2)), np.zeros((3, 0))):
+        with pytest.raises(ConfigError) as err:
+            FUNCTIONS["F1"](bad)
+        assert (err.value.field, err.value.value, err.value.rule) == ("X", bad.shape, "shape (N, d) or (d,) with d >= 1")
+    for call in (lambda: FUNCTIONS["F7"](np.zeros((2, 3))), lambda: FUNCTIONS["F7"].objective()):
+        with pytest.raises(ConfigError) as err:
+            call()
+        assert (err.value.field, err.value.value, err.value.rule) == ("rng", None, "F7 is noisy: pass a numpy Generator")
+
+
+def test_benchmark_functions_take_one_coordinate_and_integers_and_any_dimension():
+    f1 = FUNCTIONS["F1"]
+    np.testing.assert_array_equal(f1(np.array([[2.0], [-3.0]])), [4.0, 9.0])  # d = 1 is allowed
+    out = f1(np.array([[1, 2], [3, 4]]))  # integers are evaluated as floats
+    assert out.dtype == np.float64 and out.tolist() == [5.0, 25.0]
+    assert f1.bounds(5).shape == (5, 2) and f1.bounds().shape == (f1.dim, 2)
+
+
+def test_a_scalar_objective_returning_a_one_element_array_counts_as_its_element():
+    assert _scalar(2.5) == 2.5 and _scalar(np.array([1.5])) == 1.5 and _scalar(np.float32(0.25)) == 0.25
+    res = minimize(lambda x: np.array([float((x ** 2).sum())]), BOX, method="sbo", budget=20, pop_size=10,
+                   vectorized=False)
+    assert res.nfev == 20 and res.fun == pytest.approx(float((res.x ** 2).sum()))
+
+
+def test_a_wrong_cost_shape_names_its_shape_and_the_fix():
+    with pytest.raises(ConfigError) as err:
+        clean_costs(np.zeros((3, 1)), 3)
+    assert (err.value.field, err.value.value) == ("fun", (3, 1))
+    assert err.value.rule == "fun(X) must return shape (3,) for X with 3 rows (a function of one point needs vectorized=False)"
+
+
+@pytest.mark.parametrize("method", ["pso", "sbo"])
+def test_on_a_tie_the_first_best_point_is_kept(method):
+    # every cost equal: the best point is the first one evaluated, x0 (a later equal cost never replaces it)
+    res = minimize(lambda X: np.zeros(len(X)), BOX, method=method, budget=30, pop_size=10, x0=[0.3, -0.2])
+    assert res.x.tolist() == [0.3, -0.2] and res.fun == 0.0
+
+
+def test_fill_population_is_x0_then_uniform_points_of_the_box():
+    from fdd_ftc.optim.baselines import fill_population
+
+    lower, upper = np.array([0.0, 2.0]), np.array([1.0, 5.0])
+    start = fill_population(np.array([[0.5, 3.0]]), lower, upper, 4, np.random.default_rng(0))
+    expected = lower + np.random.default_rng(0).random((4, 2)) * (upper - lower)
+    expected[0] = [0.5, 3.0]
+    np.testing.assert_array_equal(start, expected)
+    assert fill_population(None, lower, upper, 4, np.random.default_rng(0)) is None
+
+
+def test_mealpy_runs_silently_reproducibly_and_past_its_default_epochs(capfd, caplog):
+    a = minimize(_sphere, BOX, method="pso", budget=60, pop_size=10, seed=4, x0=[0.1, 0.1])
+    b = minimize(_sphere, BOX, method="pso", budget=60, pop_size=10, seed=4, x0=[0.1, 0.1])
+    assert a.x.tolist() == b.x.tolist()  # with x0 the rest of the start comes from the seed too
+    out = capfd.readouterr()
+    assert out.out == "" and out.err == ""
+    assert not [r for r in caplog.records if r.name.startswith("mealpy")]  # mealpy logs every epoch unless told not to
+    long = minimize(_sphere, [(-1.0, 1.0)], method="pso", budget=5 * 10_000 + 7, pop_size=5, seed=0)
+    assert long.nfev == 5 * 10_000 + 7 and long.status == 0  # more than mealpy's default 10,000 epochs
+
+
+@pytest.mark.parametrize("library", [None, "pymoo"])
+def test_a_run_stopped_at_its_first_checkpoint_returns(library):
+    res = minimize(_sphere, BOX, method="pso", library=library, budget=37, pop_size=6, callback=lambda r: True)
+    assert (res.status, res.nfev) == (99, 6) and res.population is None
+
+
+def test_our_own_methods_report_the_package_version():
+    import fdd_ftc
+
+    res = minimize(_sphere, BOX, method="sbo", budget=10, pop_size=10)
+    assert (res.library, res.library_version) == ("fdd_ftc", str(fdd_ftc.__version__))

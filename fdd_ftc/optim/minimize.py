@@ -9,6 +9,7 @@ scalar objective with ``vectorized=False`` for every method, and a result that i
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Callable, Sequence
 
@@ -83,7 +84,8 @@ def minimize(
         Maximum number of evaluations (``>= pop_size``), enforced by a counter around ``fun``: a method never
         gets more, whatever the library would do by itself (D20).
     pop_size
-        Population size (``>= 5``), the same for every method.
+        Population size (``>= 5``; mealpy's GA ``>= 10``, and ``int(k_way * pop_size) >= 2`` with its
+        tournament selection; its ``selection="roulette"`` is refused, as it can hang), the same for every method.
     seed
         A non-negative integer or a ``numpy.random.Generator`` (used, and advanced, as it is); the same seed
         gives the same result. For sbo, it2fsbo and de an int ``s`` and ``default_rng(s)`` give the same
@@ -113,6 +115,7 @@ def minimize(
     _check_args(fun, method, library, budget, pop_size, callback, vectorized)
     impl = implementation(method, library)
     _check_options(impl, options)
+    _check_mealpy_ga(impl, options, pop_size)
     seed = check_seed(seed)
     lower, upper, x0_arr = check_bounds_and_x0(bounds, x0, pop_size)
     settings = sbo_settings(method, options) if impl.library == "fdd_ftc" else None
@@ -213,6 +216,37 @@ def sbo_settings(method: str, options: dict) -> SBOSettings:
         if not isinstance(fls, IntervalType2FLS):
             raise ConfigError("fls", fls, "an IntervalType2FLS")
     return SBOSettings(**opts)
+
+
+MEALPY_GA_K_WAY = 0.2  # mealpy 3 BaseGA's default tournament fraction
+MEALPY_GA_MIN_POP = 10  # its survivor step replaces the worst of a tournament of int(0.1 * pop_size) members
+
+
+def _check_mealpy_ga(impl: Implementation, options: dict, pop_size: int) -> None:
+    """What mealpy's GA needs of ``pop_size`` and ``k_way``, refused here instead of failing inside mealpy (an
+    IndexError or ValueError from its selection): every generation its survivor step draws a tournament of
+    ``int(0.1 * pop_size)`` members, and its tournament selection two parents from ``int(k_way * pop_size)``.
+    Its roulette selection can loop for ever (the rule below) and is refused (D43)."""
+    if (impl.method, impl.library) != ("ga", "mealpy"):
+        return
+    if pop_size < MEALPY_GA_MIN_POP:
+        raise ConfigError("pop_size", pop_size, f"mealpy's GA needs pop_size >= {MEALPY_GA_MIN_POP} (its survivor step "
+                                                f"draws a tournament of int(0.1 * pop_size) members); or library='pymoo'")
+    selection = options.get("selection", "tournament")
+    if selection == "roulette":  # mealpy 3 GA.selection_process__ / get_index_roulette_wheel_selection
+        raise ConfigError("options[selection]", selection, "not 'roulette': mealpy 3's wheel gives the worst members "
+                                                           "probability 0 and redraws until the two parents differ, "
+                                                           "which never ends once all but one member tie at the worst "
+                                                           "cost; use 'tournament' (default) or 'random'")
+    if selection != "tournament":
+        return
+    k_way = options.get("k_way", MEALPY_GA_K_WAY)
+    if isinstance(k_way, bool) or not isinstance(k_way, numbers.Real) or not 0.0 < k_way < 1.0:
+        raise ConfigError("options[k_way]", k_way, "a fraction of the population in (0, 1) (mealpy's GA tournament)")
+    if int(k_way * pop_size) < 2:
+        raise ConfigError("options[k_way]", k_way, f"mealpy's GA draws two parents from a tournament of "
+                                                   f"int(k_way * pop_size) members: needs k_way >= {2 / pop_size:g} "
+                                                   f"at pop_size = {pop_size}")
 
 
 def _as_float(value, field: str) -> np.ndarray:
