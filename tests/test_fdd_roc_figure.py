@@ -1,8 +1,9 @@
 """The ROC figure (fdd_ftc.estimation.roc.roc_figure, issue 17: survivors of `make mutants`) read through its
 matplotlib artists, never its pixels: each estimator's curve is its ROC (FPR, TPR) in its fdd_ftc.style colour,
-each operating point a marker at (achieved FAR, TPR) with its label beside it (filled square for the paper's
-thresholds, filled diamond for the calibrated ones, open circle for a FAR target), the chance diagonal, the axes
-(symlog FAR axis, limits, labels, one titled panel per actuator, shared TPR axis), the legend and the caption.
+each operating point a marker at (achieved FAR, TPR) (filled square for the paper's thresholds, filled diamond for
+the calibrated ones, open circle and open triangle for the FAR targets), each kind named once in the figure legend
+above the panels (labels beside the points overlapped), the chance diagonal, the axes (symlog FAR axis, limits,
+labels, one titled panel per actuator, shared TPR axis), the curves' legend and the caption.
 """
 
 import numpy as np
@@ -20,8 +21,9 @@ RHO[250:, 1] = 0.4  # actuator 2 at 2.5 s
 MASKS = dict(startup=0.2, settle=0.1)
 FIXED = {"paper": (0.3, 0.28), "calibrated": (0.22, 0.25)}
 CAPTION = ("Fault diagnosis without a chosen threshold: ROC of the Eq. 20 residual |ρ̂i| per actuator "
-           "(healthy samples after the start-up = negatives, faulty samples = positives); markers: the "
-           "paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm rate.")
+           "(healthy samples after the start-up = negatives, faulty samples = positives); markers (legend "
+           "above): the paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm "
+           "rate.")
 # the style module knows "a_aekf"; "my_estimator" is unlisted (style.label is the name itself, a checksum colour)
 NAMES = ("a_aekf", "my_estimator")
 
@@ -76,7 +78,7 @@ def test_each_curve_is_the_roc_in_the_estimators_colour(drawn):
 
 def test_operating_points_are_markers_at_far_and_tpr(drawn):
     results, fig = drawn
-    expected_marker = {"FAR 1 %": "o", "FAR 5 %": "o", "paper": "s", "calibrated": "D"}
+    expected_marker = {"FAR 1 %": "o", "FAR 5 %": "^", "paper": "s", "calibrated": "D"}
     for i, ax in enumerate(fig.axes):
         for r, _, markers in _layout(ax, results)[0]:
             color = to_rgba(style.mpl_color(r.name))
@@ -87,7 +89,7 @@ def test_operating_points_are_markers_at_far_and_tpr(drawn):
                 assert ln.get_linestyle() == "None"
                 assert to_rgba(ln.get_color()) == color and to_rgba(ln.get_markeredgecolor()) == color
                 face = to_rgba(ln.get_markerfacecolor())
-                if expected_marker[p.label] == "o":  # FAR targets: open circles
+                if p.label.startswith("FAR"):  # FAR targets: open markers
                     assert face[3] == 0.0
                 else:  # given thresholds: filled
                     assert face == color
@@ -106,18 +108,25 @@ def test_the_markers_keep_their_size_under_a_users_matplotlib_style():
         assert [ln.get_markersize() for ln in markers] == [6] * len(results[0].points)
 
 
-def test_operating_points_carry_their_label_beside_the_marker(drawn):
+def test_each_kind_of_operating_point_is_named_once_in_the_figure_legend(drawn):
     results, fig = drawn
-    for i, ax in enumerate(fig.axes):
-        texts = list(ax.texts)
-        points = [p for r in results for p in r.points]
-        assert len(texts) == len(points)
-        for p, a in zip(points, texts):
-            assert a.get_text() == p.label
-            np.testing.assert_array_equal(a.xy, (p.far[i], p.tpr[i]))
-            assert a.xycoords == "data"
-            assert a.anncoords == "offset points" and tuple(a.xyann) == (3, -8)  # right of and below the marker
-            assert a.get_fontsize() == 6
+    assert all(not ax.texts for ax in fig.axes)  # no label beside a point
+    (leg,) = fig.legends
+    assert [t.get_text() for t in leg.get_texts()] == ["FAR 1 %", "FAR 5 %", "paper", "calibrated"]
+    handles = leg.legend_handles
+    assert [h.get_marker() for h in handles] == ["o", "^", "s", "D"]
+    assert [to_rgba(h.get_markerfacecolor())[3] for h in handles] == [0.0, 0.0, 1.0, 1.0]  # targets open, given filled
+    assert all(h.get_linestyle() == "None" and h.get_markersize() == 6 for h in handles)
+    assert all(t.get_fontsize() == 7 for t in leg.get_texts()) and leg._ncols == 4
+
+
+def test_other_operating_points_get_the_next_open_markers():
+    from fdd_ftc.estimation.roc import _point_kinds
+
+    pts = [type("P", (), {"label": lab})() for lab in ("FAR 1 %", "paper Th", "FAR 5 %", "FAR 10 %", "calibrated Th")]
+    kinds = _point_kinds([type("R", (), {"points": pts})()])
+    assert kinds == {"FAR 1 %": ("o", False), "paper Th": ("s", True), "FAR 5 %": ("^", False),
+                     "FAR 10 %": ("v", False), "calibrated Th": ("D", True)}
 
 
 def test_the_chance_diagonal(drawn):
@@ -167,7 +176,7 @@ def test_caption_size_and_a_dict_of_results(drawn):
     results, fig = drawn
     assert fig.get_label() == CAPTION
     assert "1 % / 5 %" in CAPTION and [p.label for p in results[0].points][:2] == ["FAR 1 %", "FAR 5 %"]
-    np.testing.assert_allclose(fig.get_size_inches() * DPI, (WIDTH_PX, 380))
+    np.testing.assert_allclose(fig.get_size_inches() * DPI, (WIDTH_PX, 400))
     fig.draw_without_rendering()  # every artist's settings are valid matplotlib values
     titled = roc_figure({r.name: r for r in results}, title="my caption")
     assert titled.get_label() == "my caption"

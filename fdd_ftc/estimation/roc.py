@@ -300,31 +300,54 @@ def auc_difference(a: ROCResult, b: ROCResult) -> tuple[np.ndarray, np.ndarray]:
 def roc_figure(results, *, title: str = ""):
     """ROC curves, one panel per actuator, each estimator's operating points marked: a captioned 800 px
     matplotlib Figure (fdd_ftc.figures conventions). ``results``: ROC results, or ``{name: result}``."""
+    from matplotlib.lines import Line2D
+
     from ..figures.canvas import figure_style, new_figure
 
     results = list(results.values()) if isinstance(results, dict) else list(results)
     caption = title or ("Fault diagnosis without a chosen threshold: ROC of the Eq. 20 residual |ρ̂i| per actuator "
-                        "(healthy samples after the start-up = negatives, faulty samples = positives); markers: the "
-                        "paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm rate.")
+                        "(healthy samples after the start-up = negatives, faulty samples = positives); markers (legend "
+                        "above): the paper's and the calibrated thresholds, and the thresholds at 1 % / 5 % false-alarm "
+                        "rate.")
     with figure_style():
-        fig = new_figure(380, caption=caption)
+        fig = new_figure(400, caption=caption)
         axes = fig.subplots(1, 2, sharey=True)
-        _draw_roc(axes, results)
+        kinds = _draw_roc(axes, results)
+        fig.legend(handles=[Line2D([], [], ls="none", marker=m, color="0.3", mfc="0.3" if filled else "none", ms=6,
+                                   label=lab) for lab, (m, filled) in kinds.items()],
+                   loc="outside upper center", ncol=len(kinds), fontsize=7)
     return fig
 
 
-def _draw_roc(axes, results) -> None:
+GIVEN_MARKERS = {"paper": "s", "calibrated": "D"}  # a given threshold: filled
+TARGET_MARKERS = ("o", "^", "v", "P", "X")  # a FAR target (and any other point), open, in order of appearance
+
+
+def _point_kinds(results) -> dict[str, tuple[str, bool]]:
+    """``{label: (marker, filled)}`` of every operating point, in order of appearance: the figure legend's entries."""
+    kinds: dict[str, tuple[str, bool]] = {}
+    for r in results:
+        for p in r.points:
+            if p.label not in kinds:
+                given = next((m for key, m in GIVEN_MARKERS.items() if key in p.label), None)
+                open_used = sum(not filled for _, filled in kinds.values())
+                kinds[p.label] = (given, True) if given else (TARGET_MARKERS[open_used % len(TARGET_MARKERS)], False)
+    return kinds
+
+
+def _draw_roc(axes, results) -> dict[str, tuple[str, bool]]:
+    """Curves, operating points and the curves' legend per panel; returns the points' kinds (the figure legend:
+    markers named once above the panels, where labels beside the points overlapped)."""
     from ..style import label, mpl_color
 
-    markers = {"paper": "s", "calibrated": "D"}
+    kinds = _point_kinds(results)
     for i, ax in enumerate(axes):
         for k, r in enumerate(results):
             color = mpl_color(r.name)
             ax.plot(r.fpr[i], r.tpr[i], color=color, label=f"{label(r.name)} (AUC {r.auc[i]:.3f})")  # A-AEKF, as every figure
             for p in r.points:
-                m = next((v for key, v in markers.items() if key in p.label), "o")
-                ax.plot(p.far[i], p.tpr[i], m, color=color, mfc="none" if m == "o" else color, ms=6)
-                ax.annotate(p.label, (p.far[i], p.tpr[i]), fontsize=6, xytext=(3, -8), textcoords="offset points")
+                m, filled = kinds[p.label]
+                ax.plot(p.far[i], p.tpr[i], m, color=color, mfc=color if filled else "none", ms=6)
         chance = np.r_[0.0, np.geomspace(1e-4, 1.0, 200)]  # the diagonal, sampled: the FAR axis is not linear
         ax.plot(chance, chance, ":", color="0.6", lw=0.8, label="chance")
         ax.set_xscale("symlog", linthresh=1e-3)
@@ -334,3 +357,4 @@ def _draw_roc(axes, results) -> None:
         ax.set_title(f"actuator {i + 1}: |ρ̂{i + 1}| (Eq. 20)")
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("true-positive rate (faulty samples flagged)")
+    return kinds
