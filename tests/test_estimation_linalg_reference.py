@@ -97,3 +97,23 @@ def test_a_bad_covariance_is_refused_naming_field_value_and_rule(value, rule):
     with pytest.raises(ConfigError) as err:
         as_covariance(value, 2, "filter.Q0")
     assert (err.value.field, err.value.rule) == ("filter.Q0", rule) and err.value.value is value
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+@pytest.mark.parametrize("n", [2, 3, 6])
+def test_the_dispatcher_agrees_with_cholesky_of_the_shifted_matrix(monkeypatch, enabled, n):
+    """is_positive_definite (closed form, compiled pivots or the numpy reference) against Cholesky of
+    A + τ max|A_ii| I, on matrices of every scale, about half of them indefinite, with and without τ."""
+    from fdd_ftc import kernels
+    from fdd_ftc.estimation.linalg import is_positive_definite
+
+    monkeypatch.setattr(kernels, "ENABLED", enabled)
+    rng = np.random.default_rng(10 + n)
+    G = rng.normal(size=(300, n, n))
+    scale = 10.0 ** rng.uniform(-6, 3, (300, 1, 1))  # many with every |A_ii| < 1: a shift floored at 1 would show
+    A = scale * (G @ np.swapaxes(G, 1, 2) / n + rng.uniform(-1.2, 0.3, (300, 1, 1)) * np.eye(n))
+    for tau in (0.0, 1e-3, 0.3):
+        shift = tau * np.abs(np.einsum("bii->bi", A)).max(axis=1)
+        want = np.array([cholesky_ok(a + s * np.eye(n)) for a, s in zip(A, shift)])
+        assert 0.1 < want.mean() < 0.9
+        np.testing.assert_array_equal(is_positive_definite(A, tau), want)
