@@ -128,3 +128,17 @@ def test_other_blocks_take_the_block_by_block_loop(monkeypatch, case):
     calls = _calls(monkeypatch)
     simulate(sc, ctrl, **kw)
     assert not calls
+
+
+def test_the_kernels_max_and_min_are_numpys_on_ties_signed_zeros_and_nan():
+    """_np_max/_np_min (the saturation and the ρ̂ clip in the compiled loop) against numpy.maximum/minimum, bit for
+    bit: on a tie numpy returns its second argument, which shows as the sign of a zero."""
+    from fdd_ftc.kernels import closed_loop as cl
+
+    values = (-0.0, 0.0, -1.5, 2.0, np.inf, -np.inf, np.nan)
+    for ours, theirs in ((cl._np_max, np.maximum), (cl._np_min, np.minimum)):
+        ours = getattr(ours, "py_func", ours)
+        for a in values:
+            for b in values:
+                got, want = np.float64(ours(a, b)), theirs(np.float64(a), np.float64(b))
+                assert got.tobytes() == want.tobytes() or (np.isnan(got) and np.isnan(want)), (ours.__name__, a, b)
