@@ -115,19 +115,46 @@ def _fast_tests_first() -> None:
 UNDETECTED_CODES = (0, 33)  # mutmut's exit codes of a survived and a no-tests mutant
 
 
-def reset_undetected(group: str) -> int:
+PARKED = 34  # mutmut's "skipped": a mutant with any result is passed over by `run`
+
+
+def _metas(group: str, home: Path):
+    for meta in sorted((home / GROUPS_ROOT / group / "mutants").rglob("*.meta")):
+        yield meta, json.loads(meta.read_text(encoding="utf-8"))
+
+
+def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
     ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
-    itself), and keeps every other result. (``mutmut run NAME...`` would forget the rest of the group.)"""
-    n = 0
-    for meta in sorted((GROUPS_ROOT / group / "mutants").rglob("*.meta")):
-        data = json.loads(meta.read_text(encoding="utf-8"))
+    itself), and keeps every other result. The mutants not judged yet are parked meanwhile (marked skipped,
+    :func:`unpark`), so the rejudging does not also start on them. (``mutmut run NAME...`` would forget the rest
+    of the group.) Returns (reset, parked)."""
+    reset = parked = 0
+    for meta, data in _metas(group, home):
         codes = data["exit_code_by_key"]
         for key, code in codes.items():
             if code in UNDETECTED_CODES:
                 codes[key] = None
-                n += 1
+                reset += 1
+            elif code is None:
+                codes[key] = PARKED
+                data.setdefault("parked_by_rejudge", []).append(key)
+                parked += 1
         meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
+    return reset, parked
+
+
+def unpark(group: str, home: Path) -> int:
+    """Give the mutants :func:`reset_undetected` parked back their "not judged yet" state."""
+    n = 0
+    for meta, data in _metas(group, home):
+        keys = data.pop("parked_by_rejudge", [])
+        for key in keys:
+            if data["exit_code_by_key"].get(key) == PARKED:
+                data["exit_code_by_key"][key] = None
+                n += 1
+        if keys:
+            meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
     return n
 
 
@@ -137,8 +164,11 @@ def main(argv: list[str]) -> int:
               file=sys.stderr)
         return 2
     group, argv = argv[1], argv[2:]
-    if argv[0] == "rejudge":  # the survivors again, after new tests: `run` on just those
-        print(f"tools/mutmut_run.py: {reset_undetected(group)} survived or untested mutants of {group} to judge again")
+    rejudge, home = argv[0] == "rejudge", Path.cwd()
+    if rejudge:  # the survivors again, after new tests: `run` on just those
+        reset, parked = reset_undetected(group, home)
+        print(f"tools/mutmut_run.py: {reset} survived or untested mutants of {group} to judge again "
+              f"({parked} not judged yet left for a later run)")
         argv = ["run", *argv[1:]]
     jit = compiled(group, groups().get(group, {"modules": []}))
     # set before mutmut imports the package (numba reads it once); the forked workers inherit it
@@ -153,6 +183,8 @@ def main(argv: list[str]) -> int:
     try:
         cli.main(args=argv, prog_name="mutmut", standalone_mode=False)
     finally:
+        if rejudge:
+            unpark(group, home)
         if argv[:1] == ["run"]:
             WALL_LOG.parent.mkdir(exist_ok=True)
             with WALL_LOG.open("a", encoding="utf-8") as f:
