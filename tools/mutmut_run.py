@@ -116,6 +116,7 @@ UNDETECTED_CODES = (0, 33)  # mutmut's exit codes of a survived and a no-tests m
 
 
 PARKED = 34  # mutmut's "skipped": a mutant with any result is passed over by `run`
+PARKED_LIST = "parked.json"  # mutants/<group>/parked.json: what a rejudge parked (mutmut refuses extra meta keys)
 
 
 def _metas(group: str, home: Path):
@@ -127,9 +128,9 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
     ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
     itself), and keeps every other result. The mutants not judged yet are parked meanwhile (marked skipped,
-    :func:`unpark`), so the rejudging does not also start on them. (``mutmut run NAME...`` would forget the rest
-    of the group.) Returns (reset, parked)."""
-    reset = parked = 0
+    listed in mutants/<group>/parked.json; :func:`unpark`), so the rejudging does not also start on them.
+    (``mutmut run NAME...`` would forget the rest of the group.) Returns (reset, parked)."""
+    reset, parked = 0, {}
     for meta, data in _metas(group, home):
         codes = data["exit_code_by_key"]
         for key, code in codes.items():
@@ -138,23 +139,33 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
                 reset += 1
             elif code is None:
                 codes[key] = PARKED
-                data.setdefault("parked_by_rejudge", []).append(key)
-                parked += 1
+                parked.setdefault(str(meta), []).append(key)
         meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
-    return reset, parked
+    listed = home / GROUPS_ROOT / group / PARKED_LIST
+    earlier = json.loads(listed.read_text(encoding="utf-8")) if listed.exists() else {}
+    for path, keys in earlier.items():  # a rejudge stopped before it gave them back
+        parked.setdefault(path, []).extend(k for k in keys if k not in parked.get(path, []))
+    listed.write_text(json.dumps(parked, indent=1), encoding="utf-8")
+    return reset, sum(map(len, parked.values()))
 
 
 def unpark(group: str, home: Path) -> int:
     """Give the mutants :func:`reset_undetected` parked back their "not judged yet" state."""
+    listed = home / GROUPS_ROOT / group / PARKED_LIST
+    if not listed.exists():
+        return 0
     n = 0
-    for meta, data in _metas(group, home):
-        keys = data.pop("parked_by_rejudge", [])
+    for path, keys in json.loads(listed.read_text(encoding="utf-8")).items():
+        meta = Path(path)
+        if not meta.exists():
+            continue
+        data = json.loads(meta.read_text(encoding="utf-8"))
         for key in keys:
             if data["exit_code_by_key"].get(key) == PARKED:
                 data["exit_code_by_key"][key] = None
                 n += 1
-        if keys:
-            meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
+        meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
+    listed.unlink()
     return n
 
 
