@@ -376,6 +376,10 @@ def test_the_documented_defaults():
     assert params["library"].default is None and params["vectorized"].default is True
     doc = minimize.__doc__
     assert "``>= 5``" in doc and "D20" in doc
+    plain = minimize(_sphere, BOX, method="sbo")  # the defaults as a run uses them, not only as the signature says
+    explicit = minimize(_sphere, BOX, method="sbo", budget=25_000, pop_size=50, seed=0)
+    assert plain.nfev == 25_000 and plain.population.shape == (50, 2)
+    assert plain.x.tolist() == explicit.x.tolist() and plain.fun == explicit.fun
 
 
 def test_a_generator_seed_gives_a_library_the_first_32_bit_integer_it_draws():
