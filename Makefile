@@ -62,7 +62,8 @@ mutants: $(STAMP)
 	done
 	$(BIN)/python tools/mutants_report.py reports/mutants.md
 
-# after new tests: judge the survivors of GROUPS' last run again (every other result kept), then the report
+# after new tests: judge the survivors of GROUPS' last run again (every other result kept; mutants not judged yet are
+# left as they are: `tools/mutmut_run.py --group G run` goes on where a stopped run left off), then the report
 mutants-rejudge: $(STAMP)
 	for g in $(GROUPS); do \
 	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g rejudge \
