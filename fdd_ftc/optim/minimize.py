@@ -9,7 +9,6 @@ scalar objective with ``vectorized=False`` for every method, and a result that i
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Callable, Sequence
 
