@@ -181,6 +181,8 @@ def main(argv: list[str]) -> int:
         print(f"tools/mutmut_run.py: {reset} survived or untested mutants of {group} to judge again "
               f"({parked} not judged yet left for a later run)")
         argv = ["run", *argv[1:]]
+    elif argv[:1] == ["run"]:
+        unpark(group, home)  # what a stopped rejudge left parked is judged by a plain run
     jit = compiled(group, groups().get(group, {"modules": []}))
     # set before mutmut imports the package (numba reads it once); the forked workers inherit it
     os.environ["NUMBA_DISABLE_JIT"] = "0" if jit else "1"
