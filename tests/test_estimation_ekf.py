@@ -9,7 +9,8 @@ from fdd_ftc.blocks import EstimateOutput, Estimator
 from fdd_ftc.control import ComputedTorque
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.estimation import AdaptiveEKF, ArmEulerModel, FilterConfig, make_filter, run_filter
-from fdd_ftc.estimation.ekf import ADAPT, EXTRA_NAMES, FILTER_KINDS, GUARD_TRIGGERS, GUARDS, Q_SHAPES, SETTINGS
+from fdd_ftc.estimation.ekf import (ADAPT, DIVERGENCE_TOL, EXTRA_NAMES, FILTER_KINDS, GUARD_TRIGGERS, GUARDS, Q_SHAPES,
+                                    SETTINGS, _floors, q_mask)
 from fdd_ftc.estimation.filterpy_baseline import run_filterpy_ekf
 from fdd_ftc.loop import simulate
 from fdd_ftc.paper_scenarios import constant_noise
@@ -403,7 +404,6 @@ def test_the_result_keeps_float_times_and_the_state_size_without_rho():
 # -- the settings reach the block; masks, floors, the numpy divergence test (issue 17: `make mutants` survivors) ------
 
 def test_filter_config_builds_a_block_with_every_setting_it_holds():
-    from fdd_ftc.estimation.ekf import q_mask
     from fdd_ftc.params import ArmParams
 
     params = ArmParams(m1=1.5, m2=0.7)
@@ -426,8 +426,6 @@ def test_filter_config_builds_a_block_with_every_setting_it_holds():
 
 
 def test_q_masks_by_hand():
-    from fdd_ftc.estimation.ekf import q_mask
-
     assert q_mask("full", 6, 2, True) is None
     np.testing.assert_array_equal(q_mask("diagonal", 6, 2, True), np.eye(6))
     vel = np.zeros((6, 6))
@@ -444,8 +442,6 @@ def test_q_masks_by_hand():
 
 
 def test_guard_floors_from_the_setting_the_diagonal_or_the_smallest_eigenvalue():
-    from fdd_ftc.estimation.ekf import _floors
-
     d, e = _floors(1e-7, np.diag([3.0, 1.0, 2.0]))
     assert d.dtype == np.float64 and d.tolist() == [1e-7] * 3 and e == 1e-7
     d, e = _floors(None, np.diag([3.0, 1.0, 2.0]))
@@ -486,8 +482,6 @@ def test_the_numpy_divergence_test_stops_a_run_with_any_non_finite_estimate(name
 
 
 def test_the_numpy_divergence_test_allows_a_relative_tolerance_on_p():
-    from fdd_ftc.estimation.ekf import DIVERGENCE_TOL
-
     f = _reference_block(2)
     f.k = 3
     f.P[0] = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, -0.5 * DIVERGENCE_TOL])  # within τ · max P_ii of PD: kept

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fdd_ftc import kernels
+from fdd_ftc.kernels import ekf_step as ks
 from fdd_ftc.estimation import make_filter
 from stepwise_filters import compare_stepwise
 
@@ -129,16 +130,12 @@ def _python(kernel):
 
 
 def _adapt(X, U, guard, trigger):
-    from fdd_ftc.kernels import ekf_step as ks
-
     k = X.shape[0]
     return _python(ks._adapt)(X, U, np.zeros((k, k)), np.zeros(k), 0.5, guard, trigger, np.zeros(k), 0.0, np.eye(k),
                               np.ones((k, k)), False, np.empty((k, k)), np.empty((k, k)))
 
 
 def test_the_negative_diagonal_trigger_fires_below_zero_not_at_zero():
-    from fdd_ftc.kernels import ekf_step as ks
-
     X = np.eye(2)  # (1 - 0.5) I + 0.5 diag(-1, 1) = diag(0, 1): a zero diagonal, not a negative one
     assert not _adapt(X, np.diag([-1.0, 1.0]), ks.GUARD_BIASED, ks.TRIGGER_NEG_DIAG)
     np.testing.assert_array_equal(X, np.diag([0.0, 1.0]))
@@ -148,8 +145,6 @@ def test_the_negative_diagonal_trigger_fires_below_zero_not_at_zero():
 
 
 def test_eig_clip_floors_at_a_fraction_of_the_largest_eigenvalue_and_returns_an_exactly_symmetric_matrix():
-    from fdd_ftc.kernels import ekf_step as ks
-
     rng = np.random.default_rng(11)
     for k in (3, 4, 5):
         for _ in range(20):

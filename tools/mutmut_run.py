@@ -124,12 +124,17 @@ def _metas(group: str, home: Path):
         yield meta, json.loads(meta.read_text(encoding="utf-8"))
 
 
+def _parked_list(group: str, home: Path) -> Path:
+    return home / GROUPS_ROOT / group / PARKED_LIST
+
+
 def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
     ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
     itself), and keeps every other result. The mutants not judged yet are parked meanwhile (marked skipped,
     listed in mutants/<group>/parked.json; :func:`unpark`), so the rejudging does not also start on them.
     (``mutmut run NAME...`` would forget the rest of the group.) Returns (reset, parked)."""
+    unpark(group, home)  # what a rejudge stopped without its clean-up left parked is parked again below
     reset, parked = 0, {}
     for meta, data in _metas(group, home):
         codes = data["exit_code_by_key"]
@@ -141,17 +146,13 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
                 codes[key] = PARKED
                 parked.setdefault(str(meta), []).append(key)
         meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
-    listed = home / GROUPS_ROOT / group / PARKED_LIST
-    earlier = json.loads(listed.read_text(encoding="utf-8")) if listed.exists() else {}
-    for path, keys in earlier.items():  # a rejudge stopped before it gave them back
-        parked.setdefault(path, []).extend(k for k in keys if k not in parked.get(path, []))
-    listed.write_text(json.dumps(parked, indent=1), encoding="utf-8")
+    _parked_list(group, home).write_text(json.dumps(parked, indent=1), encoding="utf-8")
     return reset, sum(map(len, parked.values()))
 
 
 def unpark(group: str, home: Path) -> int:
     """Give the mutants :func:`reset_undetected` parked back their "not judged yet" state."""
-    listed = home / GROUPS_ROOT / group / PARKED_LIST
+    listed = _parked_list(group, home)
     if not listed.exists():
         return 0
     n = 0
