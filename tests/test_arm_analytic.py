@@ -191,3 +191,22 @@ def test_limits_and_bad_input_give_clear_errors():
         EulerModel("ur5")
     with pytest.raises(ConfigError, match="filter state"):
         EulerModel(arm, augmented=True).predict(np.zeros((1, 4)), np.zeros((1, 2)))
+
+
+def test_the_urdf_is_plain_xml_whose_effort_limits_read_back_as_the_arms():
+    """`AnalyticArm.urdf`: no stray text between its elements, and a torque limit per joint that URDF can hold: a
+    finite effort, 0 for an unbounded joint (how `PinocchioArm` reads "no limit", its module docstring)."""
+    import xml.etree.ElementTree as ET
+
+    arm = AnalyticArm(limits=JointLimits.of(2, tau_max=(math.inf, 150.0)))
+    root = ET.fromstring(arm.urdf())
+    assert root.tag == "robot" and root.get("name") == arm.name
+    for el in root.iter():
+        assert not (el.text or "").strip() and not (el.tail or "").strip(), el.tag
+    assert [e.get("name") for e in root.iter("link")] == ["base_link", "link1", "link2", "tip"]
+    efforts = [float(j.find("limit").get("effort")) for j in root.iter("joint") if j.get("type") == "revolute"]
+    assert efforts == [0.0, 150.0]
+    pytest.importorskip("pinocchio")
+    from fdd_ftc.arm.pinocchio_arm import PinocchioArm
+
+    assert PinocchioArm.from_xml(arm.urdf()).limits.tau_max == (math.inf, 150.0)

@@ -251,7 +251,12 @@ def test_predict_without_u_is_a_zero_input_and_u_may_be_a_column():
     g.predict(np.array([[3.0], [-1.0]]))
     h = SingleRunFilter("a_aekf")
     h.predict([3.0, -1.0])
+    np.testing.assert_array_equal(g.F, h.F)  # the prediction is pending until the update: compare after it
+    for v in (g, h):
+        v.update([0.01, -0.02])
+    assert not np.array_equal(h.x, views[0].x)  # the input moved the prediction
     np.testing.assert_array_equal(g.x, h.x)
+    np.testing.assert_array_equal(g.P, h.P)
 
 
 @pytest.mark.parametrize("u", [[np.inf, 0.0], [None, 0.0], [np.nan, 1.0]])

@@ -16,6 +16,7 @@ from fdd_ftc.estimation import run_filter
 from fdd_ftc.estimation.decision import ThresholdDecision
 from fdd_ftc.experiments.e5_active_ftc import build_filter, scenario
 from fdd_ftc.kernels import threads
+from fdd_ftc.noise import CHUNK
 from fdd_ftc.scenario import Fault
 
 FAULTS = (Fault(actuator=1, magnitude=0.7, start=0.15), Fault(actuator=2, magnitude=0.4, start=0.1, end=0.3, kind="interval"))
@@ -83,6 +84,22 @@ def test_the_closed_loop_split_over_threads_equals_the_serial_kernel(monkeypatch
         assert getattr(split, name).tobytes() == getattr(serial, name).tobytes(), name
     for key in serial.extras:
         assert split.extras[key].tobytes() == serial.extras[key].tobytes(), key
+
+
+def test_the_compiled_loop_splits_each_chunk_by_its_own_samples_and_a_single_run_not_at_all(monkeypatch, split_counts):
+    asked = []
+    real = threads.parts
+    monkeypatch.setattr(threads, "parts", lambda runs, steps: (asked.append((runs, steps)), real(runs, steps))[1])
+    kw = dict(decision=ThresholdDecision(), feedback="estimate")
+    sc = scenario(0.3, FAULTS, range(RUNS))
+    simulate(sc, make_controller("ntsc_ftc", sc.arm), estimator=build_filter(sc), **kw)
+    n = sc.n_steps + 1  # samples 0..N in chunks of CHUNK: the last one shorter
+    assert asked == [(RUNS, min(CHUNK, n - k0)) for k0 in range(0, n, CHUNK)] and len(asked) == 2
+    assert split_counts == [("closed_loop_split", 2)] * 2
+    split_counts.clear()
+    one = scenario(0.3, FAULTS, range(1))
+    simulate(one, make_controller("ntsc_ftc", one.arm), estimator=build_filter(one), **kw)
+    assert split_counts == []  # one run: the serial kernel, the split kernel never entered
 
 
 def test_small_calls_and_single_runs_stay_serial(monkeypatch):

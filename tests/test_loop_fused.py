@@ -1,5 +1,8 @@
 """simulate's compiled fast path (`fdd_ftc.kernels.closed_loop`): the same numbers as the block-by-block loop,
-bit for bit, for every block set it covers, and taken only for those."""
+bit for bit, for every block set it covers, and taken only for those; and the kernel called on its own: the
+divergence convention quantity by quantity, its split over threads, Eq. 20 at the threshold."""
+
+import copy
 
 import numpy as np
 import pytest
@@ -7,7 +10,7 @@ import pytest
 import fdd_ftc.kernels.closed_loop as fused_kernel
 import fdd_ftc.loop as loop
 from fdd_ftc import simulate
-from fdd_ftc.control import ComputedTorque
+from fdd_ftc.control import ComputedTorque, NTSCGains, SMCGains
 from fdd_ftc.control.ftc import TrueFault, make_controller
 from fdd_ftc.estimation import make_filter
 from fdd_ftc.estimation.decision import ThresholdDecision
@@ -142,3 +145,99 @@ def test_the_kernels_max_and_min_are_numpys_on_ties_signed_zeros_and_nan():
             for b in values:
                 got, want = np.float64(ours(a, b)), theirs(np.float64(a), np.float64(b))
                 assert got.tobytes() == want.tobytes() or (np.isnan(got) and np.isnan(want)), (ours.__name__, a, b)
+
+
+# --- the kernel called on its own: the divergence convention, the split, the thresholds, every gain ---------------
+
+STOP, X, ESTIMATE, THD, GAINS = -1, 11, 17, 6, 24  # positions in closed_loop_chunk's arguments (its signature)
+OUT_X, OUT_UA = 32, 35
+
+
+EVERY_OUTPUT = ("x", "y", "u", "u_applied", "x_hat", "rho_hat", "flags", "control/psi", "control/rho_used")
+
+
+def _first_chunk_args(monkeypatch, feedback):
+    """Copies of the arguments of the compiled loop's first call (samples 0-255) in E5's NTSC-FTC + A-AEKF run of
+    SC, as simulate passes them: the kernel works in place, so each test calls it on its own copy."""
+    seen = []
+    real = fused_kernel.closed_loop_chunk
+    with monkeypatch.context() as m:
+        m.setattr(fused_kernel, "closed_loop_chunk", lambda *a: (seen.append(copy.deepcopy(a)), real(*a))[1])
+        simulate(SC, make_controller("ntsc_ftc", SC.arm), estimator=build_filter(SC), decision=ThresholdDecision(),
+                 feedback=feedback, outputs=EVERY_OUTPUT)
+    assert seen[0][0] == 0 and seen[0][1] > 10
+    return list(seen[0])
+
+
+@pytest.mark.parametrize("where, feedback", [
+    ("x", "estimate"),  # the law sees x̂, so u, sat(u), x̂ and ρ̂ stay finite at k = 0: only x_0 is not
+    ("u_applied", "estimate"),  # a NaN gain of run 1: its torque alone
+    ("x_hat", "true"),  # the law sees x, so only x̂_0 is not finite
+    ("rho_hat_1", "true"), ("rho_hat_2", "true"),  # not finite ρ̂: flagged, not used (ρ̃ = 0), so u stays finite
+])
+def test_the_compiled_loop_stops_a_run_at_the_first_sample_with_a_non_finite_quantity(monkeypatch, where, feedback):
+    """The loop's divergence convention (module docstring): a run stops at the first k at which x_k, sat(u_k), x̂_k
+    or ρ̂_k is not finite, each on its own, and a later non-finite sample does not move the stop."""
+    args = _first_chunk_args(monkeypatch, feedback)
+    ex = args[ESTIMATE][0]
+    if where == "x":
+        args[X][1, 0] = np.nan
+    elif where == "u_applied":
+        args[GAINS][0, 1, 0] = np.nan  # β of run 1: ψ and u are NaN, so is sat(u)
+    elif where == "x_hat":
+        ex[1, 0] = np.nan
+    else:
+        ex[1, 4 if where == "rho_hat_1" else 5] = np.nan
+    fused_kernel.closed_loop_chunk(*args)
+    stop = args[STOP]
+    assert stop.tolist() == [-1, 0, -1]
+    if where == "x":  # not finite to the chunk's end, and the stop stays at 0
+        assert np.isnan(args[OUT_X][1, args[1] - 1]).any()
+    elif where == "u_applied":
+        assert np.isnan(args[OUT_UA][1, 0]).all() and np.isfinite(args[OUT_X][1, 0]).all()
+
+
+def test_the_split_loop_stops_a_diverging_run_as_the_serial_one(monkeypatch):
+    """closed_loop_split on 2 slices of 3 runs, one of them stopped at k = 0: every output and the stops are the
+    serial kernel's."""
+    serial = _first_chunk_args(monkeypatch, "estimate")
+    serial[X][2, 0] = np.nan
+    split = copy.deepcopy(serial)
+    fused_kernel.closed_loop_chunk(*serial)
+    fused_kernel.closed_loop_split(2, *split)
+    assert serial[STOP].tolist() == split[STOP].tolist() == [-1, -1, 0]
+    for i, (a, b) in enumerate(zip(serial, split)):
+        if isinstance(a, np.ndarray):
+            assert a.tobytes() == b.tobytes(), i
+
+
+def test_fused_loop_flags_a_residual_equal_to_its_threshold_as_eq_20(monkeypatch):
+    """Eq. 20 flags |ρ̂| > Th, so a residual equal to its threshold is not flagged. Without reconfiguration the
+    flags do not act on the loop, so ρ̂ is the same for any thresholds and can be made to meet one exactly."""
+    kw = dict(estimator=build_filter(SC), feedback="estimate")
+    probe = simulate(SC, make_controller("ntsc", SC.arm), decision=ThresholdDecision(), **kw)
+    r = np.abs(probe.rho_hat[0])
+    k = [int(np.argsort(r[:, i])[len(r) // 2]) for i in range(2)]  # a median sample: residuals on both sides
+    th = tuple(float(r[k[i], i]) for i in range(2))
+    assert min(th) > 0
+    kw = dict(kw, decision=ThresholdDecision(th))
+    fast = simulate(SC, make_controller("ntsc", SC.arm), **kw)
+    kw["estimator"] = build_filter(SC)
+    assert_same(fast, _block_by_block(monkeypatch, SC, make_controller("ntsc", SC.arm), **kw))
+    assert fast.rho_hat[0].tobytes() == probe.rho_hat[0].tobytes()
+    for i in range(2):
+        assert not fast.flags[0, k[i], i] and fast.flags[0, :, i].any() and not fast.flags[0, :, i].all()
+        assert (fast.flags[0, :, i] == (r[:, i] > th[i])).all()
+
+
+@pytest.mark.parametrize("law, gains", [
+    ("smc", dict(smc=SMCGains(lam=3.0, k=7.0))),  # λ ≠ k: the defaults are equal (5, 5)
+    ("smc_ftc", dict(smc=SMCGains(lam=3.0, k=7.0))),
+    ("ntsc", dict(ntsc=NTSCGains(dm=0.4, phi=0.05))),  # the robustness term on (D15): every NTSC gain is read
+    ("ntsc_ftc", dict(ntsc=NTSCGains(dm=0.4, phi=0.05))),
+])
+def test_fused_loop_equals_block_by_block_with_every_gain_of_the_law_in_use(monkeypatch, law, gains):
+    kw = dict(estimator=build_filter(SC), decision=ThresholdDecision(), feedback="estimate")
+    fast = simulate(SC, make_controller(law, SC.arm, **gains), **kw)
+    kw["estimator"] = build_filter(SC)
+    assert_same(fast, _block_by_block(monkeypatch, SC, make_controller(law, SC.arm, **gains), **kw))
