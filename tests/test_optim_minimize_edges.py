@@ -441,20 +441,47 @@ def test_gamma_must_be_positive():
     assert (err.value.field, err.value.value, err.value.rule) == ("gamma", 0.0, "a finite value > 0")
 
 
-@pytest.mark.parametrize("pop_size, options, field, rule", [
-    (9, {}, "pop_size", "mealpy's GA needs pop_size >= 10 (its survivor step draws a tournament of int(0.1 * "
-                        "pop_size) members); or library='pymoo'"),
-    (10, {"k_way": 0.1}, "options[k_way]", "mealpy's GA draws two parents from a tournament of int(k_way * "
-                                           "pop_size) members: needs k_way >= 0.2 at pop_size = 10"),
-    (10, {"k_way": 1.0}, "options[k_way]", "a fraction of the population in (0, 1) (mealpy's GA tournament)"),
-    (10, {"selection": "roulette"}, "options[selection]", "not 'roulette': mealpy 3's wheel gives the worst members "
-     "probability 0 and redraws until the two parents differ, which never ends once all but one member tie at the "
-     "worst cost; use 'tournament' (default) or 'random'"),
+FRACTION = "a fraction of the population in (0, 1) (mealpy's GA tournament)"
+
+
+@pytest.mark.parametrize("pop_size, options, field, value, rule", [
+    (9, {}, "pop_size", 9, "mealpy's GA needs pop_size >= 10 (its survivor step draws a tournament of int(0.1 * "
+                           "pop_size) members); or library='pymoo'"),
+    (10, {"k_way": 0.1}, "options[k_way]", 0.1, "mealpy's GA draws two parents from a tournament of int(k_way * "
+                                                "pop_size) members: needs k_way >= 0.2 at pop_size = 10"),
+    (10, {"k_way": 1.0}, "options[k_way]", 1.0, FRACTION),
+    (10, {"k_way": 0.0}, "options[k_way]", 0.0, FRACTION),  # the open interval's lower end
+    (10, {"k_way": "0.5"}, "options[k_way]", "0.5", FRACTION),  # not a number: refused before any comparison
+    (10, {"k_way": True}, "options[k_way]", True, FRACTION),  # a bool is not a fraction
+    (10, {"selection": "roulette"}, "options[selection]", "roulette", "not 'roulette': mealpy 3's wheel gives the "
+     "worst members probability 0 and redraws until the two parents differ, which never ends once all but one member "
+     "tie at the worst cost; use 'tournament' (default) or 'random'"),
 ])
-def test_mealpys_ga_is_refused_what_would_fail_inside_mealpy(pop_size, options, field, rule):
+def test_mealpys_ga_is_refused_what_would_fail_inside_mealpy(pop_size, options, field, value, rule):
     with pytest.raises(ConfigError) as err:
         minimize(_sphere, BOX, method="ga", budget=60, pop_size=pop_size, **options)
-    assert (err.value.field, err.value.rule) == (field, rule)
+    assert (err.value.field, err.value.value, err.value.rule) == (field, value, rule)
+    assert type(err.value.value) is type(value)
+
+
+def test_no_finite_cost_is_status_2_unless_the_callback_stopped_the_run(monkeypatch):
+    """scipy's convention (`finish`): a run that found no finite cost is not a success, its status 2 whether the
+    budget was used or the library stopped first, and a stop by the callback keeps its own status 99."""
+    never = lambda X: np.full(len(X), np.inf)  # noqa: E731
+    used = minimize(never, BOX, method="sbo", budget=40, pop_size=10)
+    assert (used.status, used.success, used.message) == (2, False, "evaluation budget used; no finite cost was found")
+    stopped = minimize(never, BOX, method="sbo", budget=40, pop_size=10, callback=lambda r: True)
+    assert (stopped.status, stopped.success, stopped.message) == (
+        99, False, "stopped by callback (it returned True); no finite cost was found")
+    import importlib
+
+    module = importlib.import_module("fdd_ftc.optim.minimize")  # the module (fdd_ftc.optim.minimize is the function)
+    monkeypatch.setattr(module, "_dispatch", lambda *a: None)  # a library that returns before its first evaluation
+    early = minimize(never, BOX, method="sbo", budget=40, pop_size=10)
+    assert (early.status, early.success, early.nfev) == (2, False, 0)
+    assert early.message == "fdd_ftc stopped by itself before the budget; no finite cost was found"
+    assert early.x.shape == (len(BOX),) and early.x.dtype == np.float64 and np.isnan(early.x).all()  # no point at all
+    assert early.nit == 0 and early.history.nfev.dtype == np.int64 and early.history.nfev.size == 0  # nor an iteration
 
 
 @pytest.mark.parametrize("pop_size, options", [(10, {}), (20, {"k_way": 0.1}), (10, {"selection": "random"})])
