@@ -354,6 +354,11 @@ BOX = [(-1.0, 1.0)] * 2
     (dict(fun=3), "fun", 3, "a callable"),
     (dict(budget=9, pop_size=10), "budget", 9, "an integer >= pop_size (10)"),
     (dict(callback="every"), "callback", "every", "a callable or None"),
+    (dict(vectorized="yes"), "vectorized", "yes", "True or False"),
+    (dict(method="cma"), "method", "cma", "one of sbo, it2fsbo, ga, pso, de"),
+    (dict(method="ga", library="scipy"), "library", "scipy", "for ga one of mealpy, pymoo"),
+    (dict(bounds=[("a", 1.0)]), "bounds", [("a", 1.0)], "numbers"),
+    (dict(x0="a"), "x0", "a", "numbers"),
 ])
 def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule):
     call = dict(fun=_sphere, bounds=BOX, method="sbo", budget=50, pop_size=10)
@@ -361,6 +366,41 @@ def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule)
     with pytest.raises(ConfigError) as err:
         minimize(call.pop("fun"), call.pop("bounds"), **call)
     assert (err.value.field, err.value.value, err.value.rule) == (field, value, rule)
+
+
+@pytest.mark.parametrize("lb, ub, field, rule", [
+    (["a", "b"], [1.0, 1.0], "bounds.lb", "numbers"),
+    ([0.0, 0.0], ["a", "b"], "bounds.ub", "numbers"),
+    ([[0.0, 0.0]], [1.0, 1.0], "bounds", "Bounds with 1-D (or scalar) lb and ub"),  # scipy broadcasts ub to lb's (1, 2)
+])
+def test_a_scipy_bounds_refusal_names_the_part_at_fault(lb, ub, field, rule):
+    import scipy.optimize
+
+    bounds = scipy.optimize.Bounds(lb, ub)
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, bounds, method="sbo", budget=50, pop_size=10)
+    assert (err.value.field, err.value.rule) == (field, rule)
+    want = {"bounds.lb": bounds.lb, "bounds.ub": bounds.ub, "bounds": bounds}[field]  # the value as the caller gave it
+    assert err.value.value is want
+
+
+def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
+    from fdd_ftc.optim.baselines import Implementation
+
+    assert str(Implementation("ga", "mealpy", "3.0.1", "BaseGA", "single")) == "mealpy 3.0.1 BaseGA (single)"
+    assert str(Implementation("sbo", "mealpy", "3.0.1", "OriginalSBO", "swarm", {"alpha": 0.94})) == \
+        "mealpy 3.0.1 OriginalSBO (swarm) {'alpha': 0.94}"
+
+
+def test_a_run_that_stops_between_checkpoints_closes_its_history_with_its_last_state(monkeypatch):
+    import importlib
+
+    module = importlib.import_module("fdd_ftc.optim.minimize")
+    monkeypatch.setattr(module, "_dispatch", lambda impl, counter, *a: counter(np.array([[0.5, 0.5], [0.1, 0.2], [1.0, 0.0]])))
+    res = minimize(_sphere, BOX, method="sbo", budget=40, pop_size=10)  # 3 evaluations, the first checkpoint at 10
+    assert (res.status, res.nfev, res.nit) == (1, 3, 0)
+    assert res.history.nfev.tolist() == [3] and res.history.best.tolist() == [pytest.approx(0.05)]
+    assert res.x.tolist() == [0.1, 0.2]
 
 
 def test_a_budget_of_one_population_is_allowed():
