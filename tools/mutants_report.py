@@ -164,7 +164,7 @@ def main(out: str) -> int:
                      if not (GROUPS_ROOT / g / "mutants").is_dir()) or "none"),
         "", "## Runs (wall time)", "",
         *([f"- group `{w['group']}` (`mutmut run {_args(w['args'])}`{', compiled' if w.get('jit') else ''}): "
-            f"{w['seconds'] / 60:.1f} min, finished {w['finished']}"
+            f"{w['seconds'] / 60:.1f} min, {'stopped by hand' if w.get('stopped') else 'finished'} {w['finished']}"
            for w in walls]
           or ["- no wall time recorded"]),
         f"- total: {sum(w['seconds'] for w in walls) / 60:.1f} min" if walls else "",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -176,6 +177,9 @@ def main(argv: list[str]) -> int:
               file=sys.stderr)
         return 2
     group, argv = argv[1], argv[2:]
+    # a job started in the background (`make mutants &`, nohup) inherits SIGINT ignored; restored, `kill -INT PID`
+    # stops a run as Ctrl-C does: mutmut stops its workers, keeps every result so far, and the wall line is written
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     rejudge, home = argv[0] == "rejudge", Path.cwd()
     if rejudge:  # the survivors again, after new tests: `run` on just those
         reset, parked = reset_undetected(group, home)
