@@ -46,13 +46,17 @@ def best_time(fn, *, rounds: int = 7, min_round_time: float = 0.02) -> float:
     return best
 
 
-def compare(benchmark, key: str, ours, peer, *, per: float = 1.0, peer_per: float = 1.0, rounds: int = 7) -> float:
+def compare(benchmark, key: str, ours, peer, *, per: float = 1.0, peer_per: float = 1.0, rounds: int = 7,
+            between=None) -> float:
     """Time ``ours`` (via pytest-benchmark) and ``peer``; record and check ``(peer / peer_per) / (ours / per)``.
 
     ``per`` and ``peer_per`` are the units of work one call does (e.g. 1000 run-steps for a batch of 1000,
-    or the number of objective evaluations of an optimiser run), so both times are per unit.
+    or the number of objective evaluations of an optimiser run), so both times are per unit. ``between``, if
+    given, is called after ``ours`` is timed and before ``peer`` (e.g. to swap the cluster each one runs on).
     """
     benchmark.pedantic(ours, rounds=rounds, iterations=1, warmup_rounds=1)
+    if between is not None:
+        between()
     ours_s = float(benchmark.stats.stats.min) / per
     peer_s = best_time(peer, rounds=rounds) / peer_per
     ratio = peer_s / ours_s
