@@ -149,7 +149,7 @@ def test_the_kernels_max_and_min_are_numpys_on_ties_signed_zeros_and_nan():
 
 # --- the kernel called on its own: the divergence convention, the split, the thresholds, every gain ---------------
 
-STOP, X, ESTIMATE, THD, GAINS = -1, 11, 17, 6, 24  # positions in closed_loop_chunk's arguments (its signature)
+STOP, X, ESTIMATE, GAINS = -1, 11, 17, 24  # positions in closed_loop_chunk's arguments (its signature)
 OUT_X, OUT_UA = 32, 35
 
 
