@@ -384,6 +384,29 @@ def test_a_scipy_bounds_refusal_names_the_part_at_fault(lb, ub, field, rule):
     assert err.value.value is want
 
 
+def test_a_scipy_bounds_changed_after_it_was_built_is_checked_as_it_is():
+    """scipy.optimize.Bounds broadcasts lb and ub when built, but its attributes can be replaced afterwards:
+    check_bounds reads them as they are then."""
+    import scipy.optimize
+
+    def refusal(lb, ub):
+        bounds = scipy.optimize.Bounds([0.0, 0.0], [1.0, 1.0])
+        bounds.lb, bounds.ub = np.asarray(lb), np.asarray(ub)
+        with pytest.raises(ConfigError) as err:
+            minimize(_sphere, bounds, method="sbo", budget=50, pop_size=10)
+        assert err.value.field == "bounds" and err.value.value is bounds
+        return err.value.rule
+
+    one_d = "Bounds with 1-D (or scalar) lb and ub"
+    assert refusal([[0.0, 0.0]], [1.0, 1.0]) == refusal([0.0, 0.0], [[1.0, 1.0]]) == one_d  # either one 2-D
+    assert refusal([0.0, 0.0], [1.0, 1.0, 1.0]) == "Bounds with lb and ub of the same length"
+    scalar = scipy.optimize.Bounds([0.0], [1.0])
+    scalar.lb, scalar.ub = np.float64(-2.0), np.float64(3.0)  # 0-d: one value for every coordinate of x0
+    res = minimize(_sphere, scalar, method="sbo", budget=20, pop_size=10, x0=[0.5, 0.5, 0.5])
+    assert res.x.shape == (3,) and ((-2.0 <= res.x) & (res.x <= 3.0)).all()
+    assert res.population.min() >= -2.0 and res.population.max() <= 3.0
+
+
 def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
     from fdd_ftc.optim.baselines import Implementation
 
