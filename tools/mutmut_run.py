@@ -179,7 +179,14 @@ def main(argv: list[str]) -> int:
     group, argv = argv[1], argv[2:]
     # a job started in the background (`make mutants &`, nohup) inherits SIGINT ignored; restored, `kill -INT PID`
     # stops a run as Ctrl-C does: mutmut stops its workers, keeps every result so far, and the wall line is written
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # (marked stopped: mutmut itself catches the KeyboardInterrupt)
+    interrupted = []
+
+    def interrupt(signum, frame):
+        interrupted.append(True)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
     rejudge, home = argv[0] == "rejudge", Path.cwd()
     if rejudge:  # the survivors again, after new tests: `run` on just those
         reset, parked = reset_undetected(group, home)
@@ -207,7 +214,8 @@ def main(argv: list[str]) -> int:
             WALL_LOG.parent.mkdir(exist_ok=True)
             with WALL_LOG.open("a", encoding="utf-8") as f:
                 f.write(json.dumps({"group": group, "args": argv[1:], "jit": jit, "seconds": round(time.monotonic() - start, 1),
-                                    "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}) + "\n")
+                                    "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                                    **({"stopped": "Ctrl-C / kill -INT"} if interrupted else {})}) + "\n")
     return 0
 
 
