@@ -132,15 +132,16 @@ def _parked_list(group: str, home: Path) -> Path:
 def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
     ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
-    itself), and keeps every other result. The mutants not judged yet are parked meanwhile (marked skipped,
+    itself), and keeps every other result, the survivors argued equivalent included. The mutants not judged yet are parked meanwhile (marked skipped,
     listed in mutants/<group>/parked.json; :func:`unpark`), so the rejudging does not also start on them.
     (``mutmut run NAME...`` would forget the rest of the group.) Returns (reset, parked)."""
     unpark(group, home)  # what a rejudge stopped without its clean-up left parked is parked again below
+    equivalent = _argued_equivalent()
     reset, parked = 0, {}
     for meta, data in _metas(group, home):
         codes = data["exit_code_by_key"]
         for key, code in codes.items():
-            if code in UNDETECTED_CODES:
+            if code in UNDETECTED_CODES and key not in equivalent:
                 codes[key] = None
                 reset += 1
             elif code is None:
@@ -149,6 +150,17 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
         meta.write_text(json.dumps(data, indent=4), encoding="utf-8")
     _parked_list(group, home).write_text(json.dumps(parked, indent=1), encoding="utf-8")
     return reset, sum(map(len, parked.values()))
+
+
+def _argued_equivalent() -> set[str]:
+    """The survivors tools/mutants_equivalent.toml argues equivalent, matched as the report matches them: each
+    survives every test by its reason, so judging it again would cost a whole test selection for nothing."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from mutants_report import change_of, function_of, gather, load_equivalents
+
+    keys = {(e["function"], tuple(e["removed"]), tuple(e["added"])) for e in load_equivalents()}
+    _, diffs, _ = gather()
+    return {name for name, diff in diffs.items() if (function_of(name), *change_of(diff)) in keys}
 
 
 def unpark(group: str, home: Path) -> int:
