@@ -358,6 +358,10 @@ BOX = [(-1.0, 1.0)] * 2
     (dict(method="cma"), "method", "cma", "one of sbo, it2fsbo, ga, pso, de"),
     (dict(method="ga", library="scipy"), "library", "scipy", "for ga one of mealpy, pymoo"),
     (dict(bounds=[("a", 1.0)]), "bounds", [("a", 1.0)], "numbers"),
+    (dict(bounds=[(0.0, 1.0, 2.0)]), "bounds", [(0.0, 1.0, 2.0)],
+     "shape (d, 2): d >= 1 pairs (lower, upper), or a scipy.optimize.Bounds"),
+    (dict(bounds=[(0.0, np.inf)]), "bounds", [(0.0, np.inf)], "finite values"),
+    (dict(bounds=[(0.0, 1.0), (2.0, 1.0)]), "bounds[1]", (2.0, 1.0), "lower < upper"),
     (dict(x0="a"), "x0", "a", "numbers"),
 ])
 def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule):
