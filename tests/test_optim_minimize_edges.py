@@ -411,6 +411,19 @@ def test_a_scipy_bounds_changed_after_it_was_built_is_checked_as_it_is():
     assert res.population.min() >= -2.0 and res.population.max() <= 3.0
 
 
+@pytest.mark.parametrize("x0", [0.5, np.zeros((1, 1, 2)), np.zeros((2, 0))])
+def test_an_x0_that_is_neither_a_point_nor_points_is_refused_before_the_bounds_are_read(x0):
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, BOX, method="sbo", budget=50, pop_size=10, x0=x0)
+    assert (err.value.field, err.value.rule) == ("x0", "one point of shape (d,) or points of shape (k, d)")
+    np.testing.assert_array_equal(err.value.value, x0)
+
+
+def test_one_coordinate_is_a_problem_and_its_x0_a_point():
+    res = minimize(_sphere, [(-1.0, 1.0)], method="sbo", budget=20, pop_size=10, x0=[0.25])
+    assert res.x.shape == (1,) and res.fun <= 0.25**2
+
+
 def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
     from fdd_ftc.optim.baselines import Implementation
 
