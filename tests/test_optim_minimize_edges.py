@@ -424,6 +424,47 @@ def test_one_coordinate_is_a_problem_and_its_x0_a_point():
     assert res.x.shape == (1,) and res.fun <= 0.25**2
 
 
+SEED_RULE = ("a non-negative integer or a numpy.random.Generator (None is refused: pass np.random.default_rng() for a "
+             "run from fresh entropy)")
+
+
+@pytest.mark.parametrize("method, library, options, field, rule", [
+    ("sbo", None, {"foo": 1}, "options[foo]", "not an option of sbo; allowed: alpha, mutation, p_mutation, sigma_frac"),
+    ("ga", None, {"foo": 1}, "options[foo]", "not an option of ga; allowed: crossover, k_way, mutation, "
+                                             "mutation_multipoints, pc, pm, selection"),  # mealpy: GA's first library
+    ("ga", "pymoo", {"pc": 0.5}, "options[pc]", "not an option of ga (pymoo); allowed: none"),
+    ("sbo", "mealpy", {"alpha": 0.9}, "options[alpha]", "not an option of sbo (mealpy); allowed: none"),
+])
+def test_an_unknown_option_is_named_with_the_options_its_method_and_library_take(method, library, options, field, rule):
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, BOX, method=method, library=library, budget=50, pop_size=10, **options)
+    assert (err.value.field, err.value.value, err.value.rule) == (field, next(iter(options.values())), rule)
+
+
+@pytest.mark.parametrize("seed", [None, -1, 1.5])
+def test_a_seed_that_is_not_a_non_negative_integer_or_a_generator_is_refused(seed):
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, BOX, method="sbo", budget=50, pop_size=10, seed=seed)
+    assert (err.value.field, err.value.value, err.value.rule) == ("seed", seed, SEED_RULE)
+
+
+def test_an_error_in_the_callback_reaches_the_caller_as_it_was_raised():
+    def callback(result):
+        raise ValueError("the callback failed")
+
+    with pytest.raises(ValueError, match="^the callback failed$"):
+        minimize(_sphere, BOX, method="sbo", budget=50, pop_size=10, callback=callback)
+
+
+def test_our_own_methods_name_their_function_and_equations():
+    from fdd_ftc.optim.baselines import _own_version, implementation
+
+    v = _own_version()
+    assert str(implementation("sbo")) == f"fdd_ftc {v} fdd_ftc.optim.sbo.run_sbo (SBO, Eqs. 30-32)"
+    assert str(implementation("it2fsbo")) == (f"fdd_ftc {v} fdd_ftc.optim.sbo.run_sbo (SBO with the D18 interval "
+                                              "type-2 fuzzy alpha, Eqs. 30-37)")
+
+
 def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
     from fdd_ftc.optim.baselines import Implementation
 
