@@ -465,6 +465,38 @@ def test_our_own_methods_name_their_function_and_equations():
                                               "type-2 fuzzy alpha, Eqs. 30-37)")
 
 
+@pytest.mark.parametrize("method, library, name, mode, settings", [
+    ("sbo", "mealpy", "SBO.OriginalSBO", 'solve(mode="swarm")', {"alpha": 0.94, "p_m": 0.05, "psw": 0.02}),  # SPEC §4
+    ("ga", "mealpy", "GA.BaseGA", 'solve(mode="single")', "ga"),  # "ga": BASELINE_DEFAULTS["ga"]
+    ("pso", "mealpy", "PSO.OriginalPSO", 'solve(mode="single")', "pso"),
+    ("ga", "pymoo", "pymoo.algorithms.soo.nonconvex.ga.GA", "vectorised evaluation, library defaults", {}),
+    ("pso", "pymoo", "pymoo.algorithms.soo.nonconvex.pso.PSO", "vectorised evaluation, library defaults", {}),
+    ("de", "scipy", "scipy.optimize.differential_evolution",
+     "vectorized=True, updating='deferred', population by init, polish=False", "de"),
+])
+def test_each_baseline_names_its_library_class_call_and_settings(method, library, name, mode, settings):
+    import importlib
+
+    from fdd_ftc.optim.baselines import BASELINE_DEFAULTS, implementation
+
+    impl = implementation(method, library)
+    settings = dict(BASELINE_DEFAULTS[settings]) if isinstance(settings, str) else settings
+    version = str(importlib.import_module(library).__version__)
+    assert (impl.method, impl.library, impl.version, impl.name, impl.mode, impl.settings) == (
+        method, library, version, name, mode, settings)
+
+
+def test_implementation_refuses_a_library_that_does_not_run_the_method_and_an_unknown_method():
+    from fdd_ftc.optim.baselines import implementation
+
+    with pytest.raises(ConfigError) as err:
+        implementation("ga", "scipy")  # scipy runs DE only
+    assert (err.value.field, err.value.value, err.value.rule) == ("library", "scipy", "for ga one of mealpy, pymoo")
+    with pytest.raises(ConfigError) as err:
+        implementation("cma")
+    assert (err.value.field, err.value.value, err.value.rule) == ("method", "cma", "one of sbo, it2fsbo, ga, pso, de")
+
+
 def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
     from fdd_ftc.optim.baselines import Implementation
 

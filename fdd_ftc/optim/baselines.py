@@ -81,7 +81,11 @@ class Implementation:
 
 def implementation(method: str, library: str | None = None) -> Implementation:
     """The :class:`Implementation` of ``method`` in ``library`` (default: the method's first library)."""
+    if method not in LIBRARIES:
+        raise ConfigError("method", method, f"one of {', '.join(LIBRARIES)}")
     lib = LIBRARIES[method][0] if library is None else library
+    if lib not in LIBRARIES[method]:  # before the branches below, which read the library alone (scipy: DE)
+        raise ConfigError("library", lib, f"for {method} one of {', '.join(LIBRARIES[method])}")
     if (method, lib) == ("sbo", "fdd_ftc"):
         return Implementation(method, lib, _own_version(), "fdd_ftc.optim.sbo.run_sbo", "SBO, Eqs. 30-32")
     if (method, lib) == ("it2fsbo", "fdd_ftc"):
@@ -100,13 +104,11 @@ def implementation(method: str, library: str | None = None) -> Implementation:
         cls = {"ga": "GA", "pso": "PSO"}[method]
         return Implementation(method, lib, str(pymoo.__version__), f"pymoo.algorithms.soo.nonconvex.{method}.{cls}",
                               "vectorised evaluation, library defaults")
-    if lib == "scipy":
-        import scipy
+    import scipy  # the one library left: scipy, for DE
 
-        return Implementation(method, lib, str(scipy.__version__), "scipy.optimize.differential_evolution",
-                              "vectorized=True, updating='deferred', population by init, polish=False",
-                              dict(BASELINE_DEFAULTS["de"]))
-    raise ConfigError("library", lib, f"for {method} one of {', '.join(LIBRARIES[method])}")
+    return Implementation(method, lib, str(scipy.__version__), "scipy.optimize.differential_evolution",
+                          "vectorized=True, updating='deferred', population by init, polish=False",
+                          dict(BASELINE_DEFAULTS["de"]))
 
 
 def library_of(method: str, library: str | None = None) -> tuple[str, str]:
