@@ -61,6 +61,21 @@ def test_a_diverging_run_is_stopped_and_marked_the_others_continue(monkeypatch, 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 @pytest.mark.parametrize("enabled", PATHS)
+def test_the_eig_clip_guard_leaves_a_non_finite_update_to_the_divergence_test(monkeypatch, recorded, enabled):
+    """An update of R̂ that overflowed is not finite, so there is no spectrum to clip (an eigendecomposition of inf
+    fails): the guard leaves it, and the divergence test stops the run."""
+    monkeypatch.setattr(kernels, "ENABLED", enabled)
+    sc, u, y = recorded
+    y = y.copy()
+    y[3, 100:] = 1e300  # ξ ξᵀ overflows to inf from sample 100
+    res = run_filter("a_aekf", u, y, Te=sc.Te, guard="eig_clip")
+    assert res.diverged.tolist() == [False, False, False, True]
+    k = int(round(res.diverged_at[3] / sc.Te))
+    assert 100 <= k < y.shape[1] and np.isnan(res.x_hat[3, k:]).all() and np.isfinite(res.x_hat[3, 1:k]).all()
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("enabled", PATHS)
 def test_an_unguarded_filter_is_stopped_when_p_goes_indefinite(monkeypatch, recorded, enabled):
     """guard="off" (the plain Algorithm 2 update) loses positive definiteness in its first samples: every run
     is stopped at the sample where P stopped being positive definite (checked here by eigenvalues)."""

@@ -362,6 +362,8 @@ BOX = [(-1.0, 1.0)] * 2
      "shape (d, 2): d >= 1 pairs (lower, upper), or a scipy.optimize.Bounds"),
     (dict(bounds=[(0.0, np.inf)]), "bounds", [(0.0, np.inf)], "finite values"),
     (dict(bounds=[(0.0, 1.0), (2.0, 1.0)]), "bounds[1]", (2.0, 1.0), "lower < upper"),
+    (dict(x0=[0.1, 0.2, 0.3]), "x0", "3 coordinates", "as many coordinates as bounds (2)"),
+    (dict(pop_size=3, budget=50), "pop_size", 3, "an integer >= 5"),
     (dict(x0="a"), "x0", "a", "numbers"),
 ])
 def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule):
@@ -370,6 +372,15 @@ def test_argument_refusals_name_field_value_and_rule(kwargs, field, value, rule)
     with pytest.raises(ConfigError) as err:
         minimize(call.pop("fun"), call.pop("bounds"), **call)
     assert (err.value.field, err.value.value, err.value.rule) == (field, value, rule)
+
+
+def test_no_pair_of_bounds_is_refused_as_a_shape():
+    empty = np.zeros((0, 2))
+    with pytest.raises(ConfigError) as err:
+        minimize(_sphere, empty, method="sbo", budget=50, pop_size=10)
+    assert (err.value.field, err.value.rule) == ("bounds", "shape (d, 2): d >= 1 pairs (lower, upper), or a "
+                                                           "scipy.optimize.Bounds")
+    assert err.value.value is empty
 
 
 @pytest.mark.parametrize("lb, ub, field, rule", [
@@ -529,6 +540,11 @@ def test_the_documented_defaults():
     assert params["library"].default is None and params["vectorized"].default is True
     doc = minimize.__doc__
     assert "``>= 5``" in doc and "D20" in doc
+
+
+def test_a_run_uses_the_documented_defaults():
+    # on its own: the signature above reads (*args, **kwargs) through `make mutants`' trampolines, so that test
+    # fails there at once, and a mutant of a default would never meet this run
     plain = minimize(_sphere, BOX, method="sbo")  # the defaults as a run uses them, not only as the signature says
     explicit = minimize(_sphere, BOX, method="sbo", budget=25_000, pop_size=50, seed=0)
     assert plain.nfev == 25_000 and plain.population.shape == (50, 2)
