@@ -543,8 +543,8 @@ def test_the_documented_defaults():
 
 
 def test_a_run_uses_the_documented_defaults():
-    # on its own: the signature above reads (*args, **kwargs) through `make mutants`' trampolines, so that test
-    # fails there at once, and a mutant of a default would never meet this run
+    # on its own: mutmut keeps the coverage it first traced for a test, and it holds no function for the test above
+    # (traced in 0.2 ms), so `make mutants` never ran this run against a mutant of a default
     plain = minimize(_sphere, BOX, method="sbo")  # the defaults as a run uses them, not only as the signature says
     explicit = minimize(_sphere, BOX, method="sbo", budget=25_000, pop_size=50, seed=0)
     assert plain.nfev == 25_000 and plain.population.shape == (50, 2)
