@@ -118,6 +118,25 @@ def test_direct_construction_validates_too():
         AdaptiveEKF(model, x0=np.zeros(4), b=1.5)
     with pytest.raises(ConfigError, match="filter.Q0"):
         AdaptiveEKF(model, x0=np.zeros(4), Q0=np.diag([1.0, 1.0, 1.0, -1.0]))
+    with pytest.raises(ConfigError) as err:
+        AdaptiveEKF(model, x0=np.zeros(4), guard_floor=-1.0)
+    assert (err.value.field, err.value.value) == ("filter.guard_floor", -1.0)
+    bad = ["a", 0.0, 0.0, 0.0]
+    with pytest.raises(ConfigError) as err:
+        AdaptiveEKF(model, x0=bad)
+    assert (err.value.field, err.value.value, err.value.rule) == ("filter.x0", bad, "must be 4 finite numbers")
+
+
+def test_direct_construction_defaults_and_the_state_a_reset_gives():
+    f = AdaptiveEKF(ArmEulerModel(augmented=True), x0=np.zeros(6))
+    np.testing.assert_array_equal(f.P0, np.eye(6))  # P0 = 1.0, Q0 = R0 = 1e-20 (the signature's defaults)
+    np.testing.assert_array_equal(f.Q0, 1e-20 * np.eye(6))
+    np.testing.assert_array_equal(f.R0, 1e-20 * np.eye(2))
+    f.reset(3)
+    for name in ("guard_r_count", "guard_q_count", "updates", "diverged_k"):
+        assert getattr(f, name).dtype == np.int64, name  # the kernels' counters
+    assert f.guard_r.dtype == f.guard_q.dtype == np.bool_
+    assert f.diverged_k.tolist() == [-1, -1, -1] and f.updates.tolist() == [0, 0, 0] and f.k == 0
 
 
 def test_run_filter_checks_shapes_and_sample_period(recorded):
