@@ -125,6 +125,11 @@ def test_direct_construction_validates_too():
     with pytest.raises(ConfigError) as err:
         AdaptiveEKF(model, x0=bad)
     assert (err.value.field, err.value.value, err.value.rule) == ("filter.x0", bad, "must be 4 finite numbers")
+    for bad in (np.zeros(3), np.array([0.0, np.inf, 0.0, 0.0])):  # numbers, but not 4 finite ones
+        with pytest.raises(ConfigError) as err:
+            AdaptiveEKF(model, x0=bad)
+        assert (err.value.field, err.value.rule) == ("filter.x0", "must be 4 finite numbers")
+        np.testing.assert_array_equal(err.value.value, bad)
 
 
 def test_direct_construction_defaults_and_the_state_a_reset_gives():

@@ -363,6 +363,7 @@ BOX = [(-1.0, 1.0)] * 2
     (dict(bounds=[(0.0, np.inf)]), "bounds", [(0.0, np.inf)], "finite values"),
     (dict(bounds=[(0.0, 1.0), (2.0, 1.0)]), "bounds[1]", (2.0, 1.0), "lower < upper"),
     (dict(x0=[0.1, 0.2, 0.3]), "x0", "3 coordinates", "as many coordinates as bounds (2)"),
+    (dict(bounds=[(-1.0, 1.0)] * 3, x0=[0.1, 0.2]), "x0", "2 coordinates", "as many coordinates as bounds (3)"),
     (dict(pop_size=3, budget=50), "pop_size", 3, "an integer >= 5"),
     (dict(x0="a"), "x0", "a", "numbers"),
 ])
