@@ -132,8 +132,9 @@ def _parked_list(group: str, home: Path) -> Path:
 def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     """Forget the survived and no-tests results of ``group`` (mutants/<group>/mutants/**.meta), so that the next
     ``run`` judges exactly those again, with the tests added since (mutmut collects the new tests' coverage
-    itself), and keeps every other result, the survivors argued equivalent included. The mutants not judged yet are parked meanwhile (marked skipped,
-    listed in mutants/<group>/parked.json; :func:`unpark`), so the rejudging does not also start on them.
+    itself), and keeps every other result, the survivors argued equivalent included. The mutants not judged yet
+    are parked meanwhile (marked skipped, listed in mutants/<group>/parked.json; :func:`unpark`), so the
+    rejudging does not also start on them.
     (``mutmut run NAME...`` would forget the rest of the group.) Returns (reset, parked)."""
     unpark(group, home)  # what a rejudge stopped without its clean-up left parked is parked again below
     equivalent = _argued_equivalent()
