@@ -132,8 +132,22 @@ def test_direct_construction_validates_too():
         np.testing.assert_array_equal(err.value.value, bad)
 
 
+@pytest.mark.parametrize("field", ["P0", "Q0", "R0"])
+def test_direct_construction_names_the_covariance_it_refuses(field):
+    with pytest.raises(ConfigError) as err:
+        AdaptiveEKF(ArmEulerModel(), x0=np.zeros(4), **{field: -1.0})
+    assert (err.value.field, err.value.value) == (f"filter.{field}", -1.0)
+
+
+def test_a_given_guard_floor_floors_both_noise_estimates():
+    f = AdaptiveEKF(ArmEulerModel(), x0=np.zeros(4), guard_floor=1e-3, Q0=1e-6, R0=1e-4)
+    assert tuple(f._floor_r) == (1e-3, 1e-3) and tuple(f._floor_q) == (1e-3,) * 4
+    assert (f._eig_r, f._eig_q) == (1e-3, 1e-3)
+
+
 def test_direct_construction_defaults_and_the_state_a_reset_gives():
     f = AdaptiveEKF(ArmEulerModel(augmented=True), x0=np.zeros(6))
+    assert f.batch == 1 and f.x.shape == (1, 6) and f.P.shape == (1, 6, 6)  # built for one run until reset
     np.testing.assert_array_equal(f.P0, np.eye(6))  # P0 = 1.0, Q0 = R0 = 1e-20 (the signature's defaults)
     np.testing.assert_array_equal(f.Q0, 1e-20 * np.eye(6))
     np.testing.assert_array_equal(f.R0, 1e-20 * np.eye(2))
