@@ -3,18 +3,23 @@ fdd_ftc/optim/budget.py and minimize.py): each refusal names the field, the valu
 (vectorized=False) may return any one number (Python, numpy 0-d, a one-element array, a bool) and nothing else.
 """
 
+import importlib
 import math
 
 import numpy as np
 import pytest
+import scipy.optimize
 
 from fdd_ftc.errors import ConfigError
 from fdd_ftc.optim import minimize
+from fdd_ftc.optim.baselines import (BASELINE_DEFAULTS, FinalPopulation, Implementation, _own_version, fill_population,
+                                     implementation, library_of, run_de, run_pymoo)
 from fdd_ftc.optim.budget import _scalar
 from fdd_ftc.optim.minimize import check_x0, sbo_settings
 from fdd_ftc.optim.it2fs import IntervalType2FLS
 
 LOWER, UPPER = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
+MINIMIZE_MODULE = importlib.import_module("fdd_ftc.optim.minimize")  # the module: fdd_ftc.optim.minimize is the function
 
 
 @pytest.mark.parametrize("v, want", [(0.5, 0.5), (np.float32(0.25), 0.25), (np.array(3.0), 3.0),
@@ -172,8 +177,6 @@ def test_de_is_scipys_differential_evolution_with_the_documented_settings():
     same points evaluated, in the same order, up to the budget."""
     from scipy.optimize import differential_evolution
 
-    from fdd_ftc.optim.baselines import FinalPopulation, run_de
-
     lower, upper = np.array([-2.0, 0.0, 1.0]), np.array([3.0, 4.0, 1.5])
     ours, theirs = [], []
 
@@ -199,8 +202,6 @@ def test_de_is_scipys_differential_evolution_with_the_documented_settings():
 def test_de_does_not_stop_on_scipys_convergence_test_before_the_budget():
     """tol = atol = 0 (BASELINE_DEFAULTS): costs that differ by a millionth of their mean would satisfy scipy's
     default tol = 0.01 at once; DE still spends the whole budget."""
-    from fdd_ftc.optim.baselines import FinalPopulation, run_de
-
     lower, upper = -np.ones(2), np.ones(2)
     books = BudgetedObjective(lambda X: 1e3 + 1e-3 * (X**2).sum(axis=1), 2, 60, checkpoint=5)
     run_de(books, lower, upper, budget=60, pop_size=5, rng=np.random.default_rng(0), options={}, final=FinalPopulation())
@@ -243,8 +244,6 @@ def test_a_scalar_objective_may_answer_a_one_element_array_or_a_bool():
 def test_de_spends_a_budget_beyond_scipys_default_generations_and_never_polishes():
     """maxiter follows the budget (scipy's default stops at 1000 generations); polish=False: a run that scipy
     ends early (every cost equal) evaluates nothing more."""
-    from fdd_ftc.optim.baselines import FinalPopulation, run_de
-
     lower, upper = -np.ones(1), np.ones(1)
     noise = np.random.default_rng(2)  # noisy costs (as F7's) are never all equal: no early stop
     long = BudgetedObjective(lambda X: X[:, 0] ** 2 + noise.random(X.shape[0]), 1, 5 * 1003, checkpoint=5)
@@ -263,8 +262,6 @@ def test_pymoos_ga_and_pso_are_pymoo_called_directly(method, capsys):
     from pymoo.algorithms.soo.nonconvex.pso import PSO
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize as pymoo_minimize
-
-    from fdd_ftc.optim.baselines import FinalPopulation, fill_population, run_pymoo
 
     lower, upper = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
     x0 = np.array([[0.5, 0.5]])
@@ -334,8 +331,6 @@ def test_gamma_zero_is_refused_by_the_gamma_check_itself():
 
 def test_each_method_names_its_library_and_version():
     import fdd_ftc
-    from fdd_ftc.optim.baselines import implementation, library_of
-
     assert library_of("sbo") == ("fdd_ftc", fdd_ftc.__version__) == (implementation("it2fsbo").library,
                                                                      implementation("it2fsbo").version)
     assert library_of("ga")[0] == "mealpy" and library_of("ga", "pymoo")[0] == "pymoo" and library_of("de")[0] == "scipy"
@@ -390,8 +385,6 @@ def test_no_pair_of_bounds_is_refused_as_a_shape():
     ([[0.0, 0.0]], [1.0, 1.0], "bounds", "Bounds with 1-D (or scalar) lb and ub"),  # scipy broadcasts ub to lb's (1, 2)
 ])
 def test_a_scipy_bounds_refusal_names_the_part_at_fault(lb, ub, field, rule):
-    import scipy.optimize
-
     bounds = scipy.optimize.Bounds(lb, ub)
     with pytest.raises(ConfigError) as err:
         minimize(_sphere, bounds, method="sbo", budget=50, pop_size=10)
@@ -403,8 +396,6 @@ def test_a_scipy_bounds_refusal_names_the_part_at_fault(lb, ub, field, rule):
 def test_a_scipy_bounds_changed_after_it_was_built_is_checked_as_it_is():
     """scipy.optimize.Bounds broadcasts lb and ub when built, but its attributes can be replaced afterwards:
     check_bounds reads them as they are then."""
-    import scipy.optimize
-
     def refusal(lb, ub):
         bounds = scipy.optimize.Bounds([0.0, 0.0], [1.0, 1.0])
         bounds.lb, bounds.ub = np.asarray(lb), np.asarray(ub)
@@ -469,8 +460,6 @@ def test_an_error_in_the_callback_reaches_the_caller_as_it_was_raised():
 
 
 def test_our_own_methods_name_their_function_and_equations():
-    from fdd_ftc.optim.baselines import _own_version, implementation
-
     v = _own_version()
     assert str(implementation("sbo")) == f"fdd_ftc {v} fdd_ftc.optim.sbo.run_sbo (SBO, Eqs. 30-32)"
     assert str(implementation("it2fsbo")) == (f"fdd_ftc {v} fdd_ftc.optim.sbo.run_sbo (SBO with the D18 interval "
@@ -487,10 +476,6 @@ def test_our_own_methods_name_their_function_and_equations():
      "vectorized=True, updating='deferred', population by init, polish=False", "de"),
 ])
 def test_each_baseline_names_its_library_class_call_and_settings(method, library, name, mode, settings):
-    import importlib
-
-    from fdd_ftc.optim.baselines import BASELINE_DEFAULTS, implementation
-
     impl = implementation(method, library)
     settings = dict(BASELINE_DEFAULTS[settings]) if isinstance(settings, str) else settings
     version = str(importlib.import_module(library).__version__)
@@ -499,8 +484,6 @@ def test_each_baseline_names_its_library_class_call_and_settings(method, library
 
 
 def test_implementation_refuses_a_library_that_does_not_run_the_method_and_an_unknown_method():
-    from fdd_ftc.optim.baselines import implementation
-
     with pytest.raises(ConfigError) as err:
         implementation("ga", "scipy")  # scipy runs DE only
     assert (err.value.field, err.value.value, err.value.rule) == ("library", "scipy", "for ga one of mealpy, pymoo")
@@ -510,18 +493,13 @@ def test_implementation_refuses_a_library_that_does_not_run_the_method_and_an_un
 
 
 def test_an_implementation_reads_as_library_version_name_mode_and_any_settings():
-    from fdd_ftc.optim.baselines import Implementation
-
     assert str(Implementation("ga", "mealpy", "3.0.1", "BaseGA", "single")) == "mealpy 3.0.1 BaseGA (single)"
     assert str(Implementation("sbo", "mealpy", "3.0.1", "OriginalSBO", "swarm", {"alpha": 0.94})) == \
         "mealpy 3.0.1 OriginalSBO (swarm) {'alpha': 0.94}"
 
 
 def test_a_run_that_stops_between_checkpoints_closes_its_history_with_its_last_state(monkeypatch):
-    import importlib
-
-    module = importlib.import_module("fdd_ftc.optim.minimize")
-    monkeypatch.setattr(module, "_dispatch", lambda impl, counter, *a: counter(np.array([[0.5, 0.5], [0.1, 0.2], [1.0, 0.0]])))
+    monkeypatch.setattr(MINIMIZE_MODULE, "_dispatch", lambda impl, counter, *a: counter(np.array([[0.5, 0.5], [0.1, 0.2], [1.0, 0.0]])))
     res = minimize(_sphere, BOX, method="sbo", budget=40, pop_size=10)  # 3 evaluations, the first checkpoint at 10
     assert (res.status, res.nfev, res.nit) == (1, 3, 0)
     assert res.history.nfev.tolist() == [3] and res.history.best.tolist() == [pytest.approx(0.05)]
@@ -564,8 +542,6 @@ def test_a_generator_seed_gives_a_library_the_first_32_bit_integer_it_draws():
 
 @pytest.mark.parametrize("method", ["ga", "pso"])
 def test_minimize_with_pymoo_runs_the_method_asked_for(method):
-    from fdd_ftc.optim.baselines import FinalPopulation, run_pymoo
-
     seen = []
     res = minimize(lambda X: (seen.append(np.array(X)), _sphere(X))[1], BOX, method=method, library="pymoo",
                    budget=37, pop_size=6, seed=5)
@@ -643,10 +619,7 @@ def test_no_finite_cost_is_status_2_unless_the_callback_stopped_the_run(monkeypa
     stopped = minimize(never, BOX, method="sbo", budget=40, pop_size=10, callback=lambda r: True)
     assert (stopped.status, stopped.success, stopped.message) == (
         99, False, "stopped by callback (it returned True); no finite cost was found")
-    import importlib
-
-    module = importlib.import_module("fdd_ftc.optim.minimize")  # the module (fdd_ftc.optim.minimize is the function)
-    monkeypatch.setattr(module, "_dispatch", lambda *a: None)  # a library that returns before its first evaluation
+    monkeypatch.setattr(MINIMIZE_MODULE, "_dispatch", lambda *a: None)  # a library that returns before its first evaluation
     early = minimize(never, BOX, method="sbo", budget=40, pop_size=10)
     assert (early.status, early.success, early.nfev) == (2, False, 0)
     assert early.message == "fdd_ftc stopped by itself before the budget; no finite cost was found"
@@ -708,8 +681,6 @@ def test_on_a_tie_the_first_best_point_is_kept(method):
 
 
 def test_fill_population_is_x0_then_uniform_points_of_the_box():
-    from fdd_ftc.optim.baselines import fill_population
-
     lower, upper = np.array([0.0, 2.0]), np.array([1.0, 5.0])
     start = fill_population(np.array([[0.5, 3.0]]), lower, upper, 4, np.random.default_rng(0))
     expected = lower + np.random.default_rng(0).random((4, 2)) * (upper - lower)
