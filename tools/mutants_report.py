@@ -68,6 +68,19 @@ def load_equivalents(path: Path = EQUIVALENT_FILE) -> list[dict]:
     return entries
 
 
+def equivalent_index(equivalents: list[dict]) -> dict[tuple, int]:
+    """(function, removed lines, added lines) -> the first entry of ``equivalents`` that argues that change."""
+    index = {}
+    for i, e in enumerate(equivalents):
+        index.setdefault((e["function"], tuple(e["removed"]), tuple(e["added"])), i)
+    return index
+
+
+def change_key(mutant: str, diff: str) -> tuple:
+    """A survivor's key in :func:`equivalent_index`: its function and the lines its diff removes and adds."""
+    return (function_of(mutant), *change_of(diff))
+
+
 def collect(group: str, modules: list[str]) -> dict[str, dict[str, str]]:
     """module path -> {mutant name: status} for every mutated file of a group (cwd: its directory)."""
     configuration.reset_config()
@@ -81,11 +94,14 @@ def collect(group: str, modules: list[str]) -> dict[str, dict[str, str]]:
     return out
 
 
-def gather() -> tuple[dict, dict, list]:
-    """Over the groups that have run (mutants/<group>/mutants/): statuses and diffs per module, wall times."""
+def gather(only: str | None = None) -> tuple[dict, dict, list]:
+    """Over the groups that have run (mutants/<group>/mutants/; ``only``: that one): statuses and diffs per module,
+    wall times."""
     root = Path.cwd()
     by_module, diffs, walls = {}, {}, []
     for group, spec in groups().items():
+        if only is not None and group != only:
+            continue
         work = root / GROUPS_ROOT / group
         if not (work / "mutants").is_dir():
             continue
@@ -111,6 +127,7 @@ def main(out: str) -> int:
         print("tools/mutants_report.py: no group has run (run `make mutants` first)", file=sys.stderr)
         return 1
     equivalents = load_equivalents()
+    index = equivalent_index(equivalents)
     used = [False] * len(equivalents)
     rows, survivors, totals = [], [], collections.Counter()
     for module, statuses in sorted(by_module.items()):
@@ -120,8 +137,7 @@ def main(out: str) -> int:
             if status not in UNDETECTED:
                 continue
             removed, added = change_of(diffs[name])
-            hit = next((i for i, e in enumerate(equivalents) if e["function"] == function_of(name)
-                        and tuple(e["removed"]) == removed and tuple(e["added"]) == added), None)
+            hit = index.get(change_key(name, diffs[name]))
             if hit is not None:
                 used[hit] = True
                 equivalent += 1

@@ -137,7 +137,7 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     rejudging does not also start on them.
     (``mutmut run NAME...`` would forget the rest of the group.) Returns (reset, parked)."""
     unpark(group, home)  # what a rejudge stopped without its clean-up left parked is parked again below
-    equivalent = _argued_equivalent()
+    equivalent = _argued_equivalent(group)
     reset, parked = 0, {}
     for meta, data in _metas(group, home):
         codes = data["exit_code_by_key"]
@@ -153,15 +153,15 @@ def reset_undetected(group: str, home: Path) -> tuple[int, int]:
     return reset, sum(map(len, parked.values()))
 
 
-def _argued_equivalent() -> set[str]:
-    """The survivors tools/mutants_equivalent.toml argues equivalent, matched as the report matches them: each
-    survives every test by its reason, so judging it again would cost a whole test selection for nothing."""
+def _argued_equivalent(group: str) -> set[str]:
+    """The survivors of ``group`` that tools/mutants_equivalent.toml argues equivalent, matched as the report
+    matches them: each survives every test by its reason, so judging it again would cost a whole test selection."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from mutants_report import change_of, function_of, gather, load_equivalents
+    from mutants_report import change_key, equivalent_index, gather, load_equivalents
 
-    keys = {(e["function"], tuple(e["removed"]), tuple(e["added"])) for e in load_equivalents()}
-    _, diffs, _ = gather()
-    return {name for name, diff in diffs.items() if (function_of(name), *change_of(diff)) in keys}
+    index = equivalent_index(load_equivalents())
+    _, diffs, _ = gather(only=group)
+    return {name for name, diff in diffs.items() if change_key(name, diff) in index}
 
 
 def unpark(group: str, home: Path) -> int:
