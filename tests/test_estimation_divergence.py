@@ -153,3 +153,80 @@ def test_inf_in_measurements_or_non_finite_inputs_are_config_errors(recorded):
     u[0, 3, 0] = np.nan
     with pytest.raises(ConfigError, match="u"):
         run_filter("a_ekf", u, np.zeros_like(u), Te=sc.Te)
+
+
+def _first_non_finite(name, u, y, Te, monkeypatch):
+    """The first sample k at which x̂, P (adaptive: Q̂, R̂) of run 0 is not finite, by the numpy reference
+    with the divergence stop switched off, and which of (x̂, P, Q̂, R̂) are finite there."""
+    from fdd_ftc.estimation.ekf import AdaptiveEKF
+
+    with monkeypatch.context() as m:
+        m.setattr(kernels, "ENABLED", False)
+        m.setattr(AdaptiveEKF, "_stop_diverged", lambda self, alive: None)
+        f = make_filter(name, Te=Te)
+        f.reset(1)
+        for k in range(1, u.shape[1]):
+            with np.errstate(all="ignore"):
+                f.step(u[:1, k - 1], y[:1, k])
+            finite = [bool(np.isfinite(a).all()) for a in (f.x, f.P, f.Q, f.R)]
+            if not all(finite[:2]) or (f.adaptive and not all(finite)):
+                return k, finite
+    raise AssertionError("the run never stopped being finite")
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("enabled", PATHS)
+@pytest.mark.parametrize("name", ["aekf", "a_aekf"])
+def test_a_run_is_stopped_at_the_first_sample_whose_state_is_not_finite_while_its_covariances_are(
+        monkeypatch, recorded, name, enabled):
+    """A measurement of 1e307 makes K ξ overflow in x̂ at that sample, while P (which does not read y) and, with
+    the guards, Q̂ and R̂ are still finite: the state alone stops the run, at that sample, not at the next one."""
+    sc, u, y = recorded
+    y = y.copy()
+    y[0, 60, 0] += 1e307
+    k, finite = _first_non_finite(name, u, y, sc.Te, monkeypatch)
+    assert k == 60 and finite == [False, True, True, True]  # the case this test is about
+    monkeypatch.setattr(kernels, "ENABLED", enabled)
+    res = run_filter(name, u, y, Te=sc.Te)
+    assert res.diverged.tolist() == [True, False, False, False]
+    assert res.diverged_at[0] == res.t[60]
+    assert np.isnan(res.x_hat[0, 60:]).all() and np.isfinite(res.x_hat[0, :60]).all()
+
+
+@pytest.mark.parametrize("enabled", PATHS)
+@pytest.mark.parametrize("scale, eps, stopped", [
+    pytest.param(1e-4, 1e-14, True, id="small-P-stopped"),  # τ max P_ii = 1e-16 < ε < τ = 1e-12
+    pytest.param(1e3, 1e-12, False, id="large-P-kept"),  # τ / max P_ii = 1e-15 < ε < τ max P_ii = 1e-9
+])
+def test_the_positive_definiteness_tolerance_is_tau_times_the_largest_diagonal_entry_of_p(
+        monkeypatch, recorded, enabled, scale, eps, stopped):
+    """P = scale I but for ρ₂'s variance −ε, u = 0 and no process noise on ρ: ρ does not enter θ̈ (u = 0) nor the
+    measurement, so P⁺'s ρ block is P's, and P⁺ + τ max_i |P⁺_ii| I (τ = DIVERGENCE_TOL) decides. ε is set between
+    the tolerance and the one a tolerance not scaled (τ) or scaled the wrong way (τ / max P_ii) would give."""
+    from fdd_ftc.estimation.ekf import DIVERGENCE_TOL as tau
+
+    monkeypatch.setattr(kernels, "ENABLED", enabled)
+    sc, u, _ = recorded
+    f = make_filter("aekf", Te=sc.Te)
+    f.reset(1)
+    P = np.diag([scale] * 5 + [-eps])[None]
+    Q = f.Q.copy()
+    Q[:, 4:, :] = Q[:, :, 4:] = 0.0
+    f.P, f.Q = np.ascontiguousarray(P), np.ascontiguousarray(Q)
+    reference = make_filter("aekf", Te=sc.Te)  # the same sample by the numpy reference, never stopped
+    reference.reset(1)
+    reference.P, reference.Q = P.copy(), Q.copy()
+    with monkeypatch.context() as m:
+        m.setattr(kernels, "ENABLED", False)
+        m.setattr(type(reference), "_stop_diverged", lambda self, alive: None)
+        reference.step(np.zeros((1, 2)), np.zeros((1, 2)))
+    P1 = reference.P[0]
+    np.testing.assert_array_equal(P1[4:, 4:], P[0, 4:, 4:])  # the ρ block went through untouched
+    pmax = np.abs(np.diag(P1)).max()
+    lowest = lambda shift: np.linalg.eigvalsh(P1 + shift * np.eye(6)).min()  # noqa: E731
+    assert (lowest(tau * pmax) <= 0) == stopped  # the criterion, by eigenvalues
+    other = tau if stopped else tau / pmax  # a tolerance not scaled keeps the small P, one scaled the wrong way stops the large
+    assert (lowest(other) <= 0) != stopped
+    f.step(np.zeros((1, 2)), np.zeros((1, 2)))
+    assert (f.diverged_k[0] == 1) == stopped
+    assert np.isnan(f.x).all() == stopped
