@@ -51,13 +51,15 @@ bench-compare: bench
 # (tools/mutants_equivalent.toml) to reports/mutants.md. The kernels run as Python (NUMBA_DISABLE_JIT=1) so they
 # can be mutated; a group without kernels may run compiled (jit = true; tools/mutmut_run.py sets the variable);
 # one worker, niced (the machine is shared). GROUPS="claims control" runs some groups; a group's
-# earlier results are replaced, the other groups' kept.
+# earlier results are replaced, the other groups' kept. Each group's results are saved to reports/mutants/<group>.json
+# (committed; tools/mutants_results.py), so the report and `tools/mutmut_run.py --group G run` (go on where a
+# stopped run left off) work on a fresh clone.
 GROUPS ?= claims decision control optim plant ekf ekf_kernel estimation optim_rest loop_kernel
 MUTANT_JOBS ?= 1
 mutants: $(STAMP)
 	$(BIN)/python -m pip install --quiet "mutmut==3.8.1"
-	for g in $(GROUPS); do rm -rf mutants/$$g/mutants; mkdir -p mutants/$$g; \
-	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g run \
+	for g in $(GROUPS); do mkdir -p mutants/$$g; \
+	  FDD_FTC_MUTANTS=1 nice -n 19 $(BIN)/python tools/mutmut_run.py --group $$g --fresh run \
 	    --max-children $(MUTANT_JOBS) > mutants/$$g/run.log 2>&1 || echo "make mutants: group $$g failed (mutants/$$g/run.log)"; \
 	done
 	$(BIN)/python tools/mutants_report.py reports/mutants.md

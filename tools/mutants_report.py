@@ -1,19 +1,22 @@
 """Write the outcome of `make mutants` to a Markdown report (reports/mutants.md), per module.
 
 Reads mutmut's own result files of each group that has run (mutants/<group>/mutants/: the ``.meta`` file of each
-mutated source), the wall time of each run (wall_times.jsonl there, written by tools/mutmut_run.py) and the mutants judged equivalent
+mutated source; on a fresh clone, those saved in reports/mutants/<group>.json, tools/mutants_results.py), the wall time of each run (wall_times.jsonl there, written by tools/mutmut_run.py) and the mutants judged equivalent
 (tools/mutants_equivalent.toml). An equivalent mutant is matched by its function and its change (the removed and
 added source lines), not by mutmut's number, so an entry survives edits elsewhere in the function; an entry that
 matches no surviving mutant is reported as stale, and a mutant counts as equivalent only while it survives.
 
-Counted as detected: killed, timeout (the mutant made the tests run past mutmut's CPU limit) and segfault
-(killed by that limit). Not detected: survived and "no tests" (no selected test calls the function). The kill
-rate is detected / (mutants judged - equivalent).
+Counted as detected: killed, timeout (the mutant made the tests run past mutmut's CPU limit), segfault
+(killed by that limit, or SIGSEGV) and abort (SIGABRT, exit code -6, which mutmut 3.8.1 files as "suspicious"): a
+mutant that hands a compiled kernel a step count or offset past its arrays makes it write out of bounds (numba does
+not check bounds), and glibc aborts the tests' process or it segfaults (D34). Not detected: survived and "no tests"
+(no selected test calls the function). The kill rate is detected / (mutants judged - equivalent).
 """
 
 from __future__ import annotations
 
 import collections
+import functools
 import json
 import os
 import sys
@@ -23,14 +26,17 @@ from pathlib import Path
 from mutmut import configuration
 from mutmut.mutation.data import SourceFileMutationData
 from mutmut.mutation.diff_apply import get_diff_for_mutant
+from mutmut.mutation.file_mutation import mutate_file_contents
 from mutmut.stats import status_by_exit_code
 from mutmut.utils.file_utils import walk_mutatable_files
 
 sys.path.insert(0, str(Path(__file__).parent))
-from mutmut_run import GROUPS_ROOT, groups  # noqa: E402  (the groups of pyproject.toml)
+import mutants_results  # noqa: E402  (the results kept in reports/mutants/)
+from mutmut_run import GROUPS_ROOT, _skip_node_and_children, file_mutation, groups  # noqa: E402  (pyproject's groups)
 
 EQUIVALENT_FILE = Path("tools/mutants_equivalent.toml")
-DETECTED = ("killed", "timeout", "segfault")
+DETECTED = ("killed", "timeout", "segfault", "abort")
+SIGABRT = -6  # a crashed test process: detected (module docstring); mutmut's own table has no entry
 UNDETECTED = ("survived", "no tests")
 TARGET = 95.0  # % of the non-equivalent mutants (issue 17)
 ROUND_OFF = "round-off only"  # how an equivalent entry's reason starts when the outputs agree to round-off, not bit for bit
@@ -90,8 +96,23 @@ def collect(group: str, modules: list[str]) -> dict[str, dict[str, str]]:
         data = SourceFileMutationData(path=path)
         data.load()
         if data.exit_code_by_key:
-            out[str(path)] = {k: status_by_exit_code[v] for k, v in data.exit_code_by_key.items()}
+            out[str(path)] = {k: "abort" if v == SIGABRT else status_by_exit_code[v]
+                              for k, v in data.exit_code_by_key.items()}
     return out
+
+
+@functools.cache
+def _mutated_source(module: str) -> str:
+    """The module with all its mutants, as mutmut writes it (its njit kernels mutated too: tools/mutmut_run.py)."""
+    file_mutation.MutationVisitor._skip_node_and_children = _skip_node_and_children
+    return mutate_file_contents(module, Path(module).read_text(encoding="utf-8")).code
+
+
+def _diff(name: str, module: str) -> str:
+    """A mutant's diff, from mutmut's mutated file, or, where results were restored without it, written again."""
+    if (Path("mutants") / module).exists():
+        return get_diff_for_mutant(name, path=module)
+    return get_diff_for_mutant(name, source=_mutated_source(module), path=module)
 
 
 def gather(only: str | None = None) -> tuple[dict, dict, list]:
@@ -103,6 +124,7 @@ def gather(only: str | None = None) -> tuple[dict, dict, list]:
         if only is not None and group != only:
             continue
         work = root / GROUPS_ROOT / group
+        mutants_results.restore(group, root)  # a fresh clone: the results saved in reports/mutants/<group>.json
         if not (work / "mutants").is_dir():
             continue
         os.chdir(work)
@@ -112,7 +134,7 @@ def gather(only: str | None = None) -> tuple[dict, dict, list]:
                 by_module[module] = statuses
                 for name, status in statuses.items():
                     if status in UNDETECTED:
-                        diffs[name] = get_diff_for_mutant(name, path=module)
+                        diffs[name] = _diff(name, module)
             log = Path("mutants") / "wall_times.jsonl"
             if log.exists():
                 walls += [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines() if line.strip()]
@@ -149,10 +171,11 @@ def main(out: str) -> int:
         unjudged = len(statuses) - detected - undetected
         judged = detected + undetected - equivalent
         rate = f"{100 * detected / judged:.1f} %" if judged else "n/a (nothing judged)"
-        rows.append(f"| `{module}` | {len(statuses)} | {count['killed']} | {count['timeout'] + count['segfault']} "
+        crashed = count["timeout"] + count["segfault"] + count["abort"]
+        rows.append(f"| `{module}` | {len(statuses)} | {count['killed']} | {crashed} "
                     f"| {count['survived']} | {count['no tests']} | {equivalent} | {unjudged} | {rate} |")
         totals.update(mutants=len(statuses), detected=detected, undetected=undetected, equivalent=equivalent,
-                      unjudged=unjudged, killed=count["killed"], timeout=count["timeout"] + count["segfault"],
+                      unjudged=unjudged, killed=count["killed"], timeout=crashed,
                       survived=count["survived"], notests=count["no tests"])
     judged = totals["detected"] + totals["undetected"] - totals["equivalent"]
     rate = 100 * totals["detected"] / judged if judged else float("nan")
@@ -162,7 +185,7 @@ def main(out: str) -> int:
     lines = [
         "# Mutation testing (`make mutants`)", "",
         "Generated by tools/mutants_report.py from the last `make mutants` run(s) (mutmut 3.8.1; kernels run as "
-        "Python under NUMBA_DISABLE_JIT=1, groups without kernels compiled where marked, decision D34). Detected = killed + timeout; the kill rate is over the "
+        "Python under NUMBA_DISABLE_JIT=1, groups without kernels compiled where marked, decision D34). Detected = killed + timeout (the column counts timeouts and crashed test processes, SIGSEGV or SIGABRT); the kill rate is over the "
         "mutants judged, equivalent ones (tools/mutants_equivalent.toml, with reasons below) left out.", "",
         f"- mutants: {totals['mutants']}; killed {totals['killed']}, timeout {totals['timeout']}, "
         f"survived {totals['survived']}, no tests {totals['notests']}, equivalent {totals['equivalent']} "
@@ -185,7 +208,7 @@ def main(out: str) -> int:
           or ["- no wall time recorded"]),
         f"- total: {sum(w['seconds'] for w in walls) / 60:.1f} min" if walls else "",
         "", "## Per module", "",
-        "| module | mutants | killed | timeout | survived | no tests | equivalent | not judged | kill rate |",
+        "| module | mutants | killed | timeout or crash | survived | no tests | equivalent | not judged | kill rate |",
         "|---|---|---|---|---|---|---|---|---|", *rows, "",
         "## Surviving mutants", "",
         "`mutmut show NAME` prints a mutant's diff. Equivalent: no input of the function's contract can tell it "

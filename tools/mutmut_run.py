@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import sys
 import time
@@ -58,6 +59,17 @@ def groups(pyproject: Path = Path("pyproject.toml")) -> dict[str, dict]:
     return {name: g for name, g in table.items() if isinstance(g, dict)}
 
 
+def link_sources(name: str, root: Path) -> Path:
+    """mutants/<name>/ with the project's sources, tests and configuration linked in (mutmut runs there)."""
+    work = root / GROUPS_ROOT / name
+    work.mkdir(parents=True, exist_ok=True)
+    for entry in LINKED:
+        link = work / entry
+        if not link.exists():
+            link.symlink_to(root / entry)
+    return work
+
+
 def _enter_group(name: str) -> None:
     """chdir to mutants/<name>/ (the sources linked in) and point mutmut's config at the group's files and tests."""
     from mutmut import configuration
@@ -65,13 +77,7 @@ def _enter_group(name: str) -> None:
     table = groups()
     if name not in table:
         raise SystemExit(f"tools/mutmut_run.py: --group must be one of {sorted(table)}, not {name!r}")
-    root = Path.cwd()
-    work = GROUPS_ROOT / name
-    work.mkdir(parents=True, exist_ok=True)
-    for entry in LINKED:
-        link = work / entry
-        if not link.exists():
-            link.symlink_to(root / entry)
+    work = link_sources(name, Path.cwd())
     os.chdir(work)
     configuration.reset_config()
     cfg = configuration.config()
@@ -186,10 +192,12 @@ def unpark(group: str, home: Path) -> int:
 
 def main(argv: list[str]) -> int:
     if argv[:1] != ["--group"] or len(argv) < 3:
-        print("usage: tools/mutmut_run.py --group NAME MUTMUT-ARGS... | --group NAME rejudge [MUTMUT-RUN-ARGS...]",
-              file=sys.stderr)
+        print("usage: tools/mutmut_run.py --group NAME [--fresh] MUTMUT-ARGS... | --group NAME rejudge "
+              "[MUTMUT-RUN-ARGS...]", file=sys.stderr)
         return 2
     group, argv = argv[1], argv[2:]
+    fresh = argv[:1] == ["--fresh"]  # a clean run: the group's earlier results, here and saved, are not used
+    argv = argv[1:] if fresh else argv
     # a job started in the background (`make mutants &`, nohup) inherits SIGINT ignored; restored, `kill -INT PID`
     # stops a run as Ctrl-C does: mutmut stops its workers, keeps every result so far, and the wall line is written
     # (marked stopped: mutmut itself catches the KeyboardInterrupt)
@@ -201,6 +209,13 @@ def main(argv: list[str]) -> int:
 
     signal.signal(signal.SIGINT, interrupt)
     rejudge, home = argv[0] == "rejudge", Path.cwd()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import mutants_results  # noqa: PLC0415  (tools/mutants_results.py: the results kept in reports/mutants/)
+
+    if fresh:
+        shutil.rmtree(home / GROUPS_ROOT / group / "mutants", ignore_errors=True)
+    elif mutants_results.restore(group, home):
+        print(f"tools/mutmut_run.py: {group}'s results restored from {mutants_results.saved_path(group, home)}")
     if rejudge:  # the survivors again, after new tests: `run` on just those
         reset, parked = reset_undetected(group, home)
         print(f"tools/mutmut_run.py: {reset} survived or untested mutants of {group} to judge again "
@@ -229,6 +244,7 @@ def main(argv: list[str]) -> int:
                 f.write(json.dumps({"group": group, "args": argv[1:], "jit": jit, "seconds": round(time.monotonic() - start, 1),
                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                                     **({"stopped": "Ctrl-C / kill -INT"} if interrupted else {})}) + "\n")
+            mutants_results.save(group, home)
     return 0
 
 
