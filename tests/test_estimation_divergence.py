@@ -225,7 +225,8 @@ def test_the_positive_definiteness_tolerance_is_tau_times_the_largest_diagonal_e
     pmax = np.abs(np.diag(P1)).max()
     lowest = lambda shift: np.linalg.eigvalsh(P1 + shift * np.eye(6)).min()  # noqa: E731
     assert (lowest(tau * pmax) <= 0) == stopped  # the criterion, by eigenvalues
-    other = tau if stopped else tau / pmax  # a tolerance not scaled keeps the small P, one scaled the wrong way stops the large
+    # a tolerance not scaled would keep the small P, one scaled the wrong way would stop the large one
+    other = tau if stopped else tau / pmax
     assert (lowest(other) <= 0) != stopped
     f.step(np.zeros((1, 2)), np.zeros((1, 2)))
     assert (f.diverged_k[0] == 1) == stopped

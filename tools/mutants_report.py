@@ -1,7 +1,8 @@
 """Write the outcome of `make mutants` to a Markdown report (reports/mutants.md), per module.
 
 Reads mutmut's own result files of each group that has run (mutants/<group>/mutants/: the ``.meta`` file of each
-mutated source; on a fresh clone, those saved in reports/mutants/<group>.json, tools/mutants_results.py), the wall time of each run (wall_times.jsonl there, written by tools/mutmut_run.py) and the mutants judged equivalent
+mutated source; on a fresh clone, those saved in reports/mutants/<group>.json, tools/mutants_results.py), the wall
+time of each run (wall_times.jsonl there, written by tools/mutmut_run.py) and the mutants judged equivalent
 (tools/mutants_equivalent.toml). An equivalent mutant is matched by its function and its change (the removed and
 added source lines), not by mutmut's number, so an entry survives edits elsewhere in the function; an entry that
 matches no surviving mutant is reported as stale, and a mutant counts as equivalent only while it survives.
