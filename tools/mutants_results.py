@@ -44,7 +44,10 @@ def _encode(codes: dict[str, int | None]) -> dict[str, list[int | None]]:
         if m is None:
             raise ValueError(f"not a mutmut mutant name: {key!r}")
         by_function.setdefault(m["function"], {})[int(m["number"])] = code
-    return {f: [numbered.get(i) for i in range(1, max(numbered) + 1)] for f, numbered in sorted(by_function.items())}
+    for f, numbered in by_function.items():  # mutmut numbers a function's mutants 1..N; a gap would decode as a mutant
+        if sorted(numbered) != list(range(1, len(numbered) + 1)):
+            raise ValueError(f"{f}: mutants numbered {sorted(numbered)}, not 1..{len(numbered)}")
+    return {f: [numbered[i] for i in range(1, len(numbered) + 1)] for f, numbered in sorted(by_function.items())}
 
 
 def _decode(functions: dict[str, list[int | None]]) -> dict[str, int | None]:
