@@ -106,6 +106,7 @@ def test_the_markers_keep_their_size_under_a_users_matplotlib_style():
     for ax in fig.axes:
         _, _, markers = _layout(ax, results)[0][0]
         assert [ln.get_markersize() for ln in markers] == [6] * len(results[0].points)
+    assert [h.get_markersize() for h in fig.legends[0].legend_handles] == [6] * len(results[0].points)  # legend too
 
 
 def test_each_kind_of_operating_point_is_named_once_in_the_figure_legend(drawn):
@@ -118,6 +119,22 @@ def test_each_kind_of_operating_point_is_named_once_in_the_figure_legend(drawn):
     assert [to_rgba(h.get_markerfacecolor())[3] for h in handles] == [0.0, 0.0, 1.0, 1.0]  # targets open, given filled
     assert all(h.get_linestyle() == "None" and h.get_markersize() == 6 for h in handles)
     assert all(t.get_fontsize() == 7 for t in leg.get_texts()) and leg._ncols == 4
+    grey = to_rgba("0.3")  # a kind is a marker, not an estimator: neutral grey, filled in grey where filled
+    assert all(to_rgba(h.get_color()) == grey and to_rgba(h.get_markeredgecolor()) == grey for h in handles)
+    assert [to_rgba(h.get_markerfacecolor()) for h in handles][2:] == [grey, grey]
+
+
+def test_the_figure_legend_sits_above_the_panels_centred(drawn):
+    """"outside upper center": the legend above every panel's drawn extent (titles included), centred in the
+    figure, so it covers no curve or point."""
+    _, fig = drawn
+    fig.draw_without_rendering()
+    renderer = fig._get_renderer()
+    (leg,) = fig.legends
+    box = leg.get_window_extent(renderer)
+    assert box.y0 >= max(ax.get_tightbbox(renderer).y1 for ax in fig.axes)
+    assert box.y1 <= fig.bbox.y1
+    assert abs(0.5 * (box.x0 + box.x1) - 0.5 * fig.bbox.width) < 1.0
 
 
 def test_other_operating_points_get_the_next_open_markers():
