@@ -17,6 +17,7 @@ not check bounds), and glibc aborts the tests' process or it segfaults (D34). No
 from __future__ import annotations
 
 import collections
+import difflib
 import functools
 import json
 import os
@@ -24,9 +25,10 @@ import sys
 import tomllib
 from pathlib import Path
 
+import libcst as cst
 from mutmut import configuration
 from mutmut.mutation.data import SourceFileMutationData
-from mutmut.mutation.diff_apply import get_diff_for_mutant
+from mutmut.mutation.diff_apply import get_diff_for_mutant, read_mutant_function, read_original_function
 from mutmut.mutation.file_mutation import mutate_file_contents
 from mutmut.stats import status_by_exit_code
 from mutmut.utils.file_utils import walk_mutatable_files
@@ -109,11 +111,20 @@ def _mutated_source(module: str) -> str:
     return mutate_file_contents(module, Path(module).read_text(encoding="utf-8")).code
 
 
+@functools.cache
+def _mutated_module(module: str):
+    return cst.parse_module(_mutated_source(module))  # parsed once: get_diff_for_mutant(source=) parses per call
+
+
 def _diff(name: str, module: str) -> str:
-    """A mutant's diff, from mutmut's mutated file, or, where results were restored without it, written again."""
+    """A mutant's diff, from mutmut's mutated file, or, where results were restored without it, written again
+    (as get_diff_for_mutant does, on the module parsed once)."""
     if (Path("mutants") / module).exists():
         return get_diff_for_mutant(name, path=module)
-    return get_diff_for_mutant(name, source=_mutated_source(module), path=module)
+    tree = _mutated_module(module)
+    orig, mutant = (cst.Module([f]).code.strip().split("\n")
+                    for f in (read_original_function(tree, name), read_mutant_function(tree, name)))
+    return "\n".join(difflib.unified_diff(orig, mutant, fromfile=module, tofile=module, lineterm=""))
 
 
 def gather(only: str | None = None) -> tuple[dict, dict, list]:
