@@ -19,7 +19,6 @@ from __future__ import annotations
 import collections
 import difflib
 import functools
-import json
 import os
 import sys
 import tomllib
@@ -35,7 +34,7 @@ from mutmut.utils.file_utils import walk_mutatable_files
 
 sys.path.insert(0, str(Path(__file__).parent))
 import mutants_results  # noqa: E402  (the results kept in reports/mutants/)
-from mutmut_run import GROUPS_ROOT, _skip_node_and_children, file_mutation, groups  # noqa: E402  (pyproject's groups)
+from mutmut_run import GROUPS_ROOT, WALL_LOG, _skip_node_and_children, file_mutation, groups  # noqa: E402  (pyproject's groups)
 
 EQUIVALENT_FILE = Path("tools/mutants_equivalent.toml")
 DETECTED = ("killed", "timeout", "segfault", "abort")
@@ -147,9 +146,7 @@ def gather(only: str | None = None) -> tuple[dict, dict, list]:
                 for name, status in statuses.items():
                     if status in UNDETECTED:
                         diffs[name] = _diff(name, module)
-            log = Path("mutants") / "wall_times.jsonl"
-            if log.exists():
-                walls += [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines() if line.strip()]
+            walls += mutants_results.read_wall_times(WALL_LOG)
         finally:
             os.chdir(root)
     return by_module, diffs, walls

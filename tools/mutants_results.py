@@ -33,6 +33,13 @@ def _wall_log(group: str, home: Path) -> Path:
     return home / GROUPS_ROOT / group / WALL_LOG
 
 
+def read_wall_times(log: Path) -> list[dict]:
+    """The lines of a group's wall-time log (tools/mutmut_run.py writes one per run), none if it has no log."""
+    if not log.exists():
+        return []
+    return [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines() if line.strip()]
+
+
 def saved_path(group: str, home: Path) -> Path:
     return home / RESULTS_ROOT / f"{group}.json"
 
@@ -57,13 +64,12 @@ def _decode(functions: dict[str, list[int | None]]) -> dict[str, int | None]:
 def save(group: str, home: Path) -> Path:
     """Write reports/mutants/<group>.json from the group's mutmut directory and its wall-time log."""
     work, wall_log = _work(group, home), _wall_log(group, home)
-    files = {}
-    for meta in sorted(work.rglob("*.meta")):
-        data = json.loads(meta.read_text(encoding="utf-8"))
-        files[meta.relative_to(work).as_posix().removesuffix(".meta")] = {
-            "hashes": data.get("hash_by_function_name", {}), "exit_codes": _encode(data["exit_code_by_key"])}
-    walls = [json.loads(line) for line in wall_log.read_text(encoding="utf-8").splitlines() if line.strip()] \
-        if wall_log.exists() else []
+    from mutmut_run import _metas  # noqa: PLC0415  (the group's .meta files, read)
+
+    files = {meta.relative_to(work).as_posix().removesuffix(".meta"): {
+        "hashes": data.get("hash_by_function_name", {}), "exit_codes": _encode(data["exit_code_by_key"])}
+        for meta, data in _metas(group, home)}
+    walls = read_wall_times(wall_log)
     out = saved_path(group, home)
     out.parent.mkdir(parents=True, exist_ok=True)
     lines = ["{", f'"format": {FORMAT},', f'"group": {json.dumps(group)},',
