@@ -112,7 +112,7 @@ def ask_tell(
     """Start an ask/tell run of ``"sbo"`` or ``"it2fsbo"``; arguments and options as in
     :func:`~fdd_ftc.optim.minimize` (``budget=None``: no limit, the caller decides when to stop)."""
     if method not in ASK_TELL_METHODS:
-        check_method(method, None)  # the clear error for an unknown method
+        check_method(method)  # the clear error for an unknown method
         raise ConfigError("method", method, f"ask/tell runs one of {', '.join(ASK_TELL_METHODS)}")
     check_pop_size(pop_size)
     if budget is not None and (not _is_int(budget) or budget < pop_size):

@@ -111,7 +111,7 @@ def minimize(
         ``recombination``, ``tol``, ``atol`` (see :data:`BASELINE_DEFAULTS`). pymoo runs with its library's
         defaults, mealpy's SBO with the paper's settings.
     """
-    _check_args(fun, method, library, budget, pop_size, callback, vectorized)
+    _check_args(fun, method, budget, pop_size, callback, vectorized)
     impl = implementation(method, library)
     _check_options(impl, options)
     _check_mealpy_ga(impl, options, pop_size)
@@ -336,12 +336,10 @@ def as_int_seed(seed: int | np.random.Generator) -> int:
     return int(seed.integers(2**32)) if isinstance(seed, np.random.Generator) else int(seed)
 
 
-def check_method(method, library) -> None:
-    methods = METHODS
-    if method not in methods:
-        raise ConfigError("method", method, f"one of {', '.join(methods)}")
-    if library is not None and library not in LIBRARIES[method]:
-        raise ConfigError("library", library, f"for {method} one of {', '.join(LIBRARIES[method])}")
+def check_method(method) -> None:
+    # the library is checked once, by `implementation` (the one rule for which libraries run a method)
+    if method not in METHODS:
+        raise ConfigError("method", method, f"one of {', '.join(METHODS)}")
 
 
 def check_pop_size(pop_size) -> None:
@@ -349,10 +347,10 @@ def check_pop_size(pop_size) -> None:
         raise ConfigError("pop_size", pop_size, f"an integer >= {_MIN_POP}")
 
 
-def _check_args(fun, method, library, budget, pop_size, callback, vectorized) -> None:
+def _check_args(fun, method, budget, pop_size, callback, vectorized) -> None:
     if not callable(fun):
         raise ConfigError("fun", fun, "a callable")
-    check_method(method, library)
+    check_method(method)
     check_pop_size(pop_size)
     if not _is_int(budget) or budget < pop_size:
         raise ConfigError("budget", budget, f"an integer >= pop_size ({pop_size})")
