@@ -8,7 +8,7 @@ import pytest
 from fdd_ftc.errors import ConfigError
 import warnings
 
-from fdd_ftc.estimation.linalg import as_covariance, is_positive_definite_reference, solve_each
+from fdd_ftc.estimation.linalg import as_covariance, is_positive_definite, is_positive_definite_reference, solve_each
 
 
 def cholesky_ok(A):
@@ -117,3 +117,11 @@ def test_the_dispatcher_agrees_with_cholesky_of_the_shifted_matrix(monkeypatch, 
         want = np.array([cholesky_ok(a + s * np.eye(n)) for a, s in zip(A, shift)])
         assert 0.1 < want.mean() < 0.9
         np.testing.assert_array_equal(is_positive_definite(A, tau), want)
+
+
+def test_an_integer_batch_is_tested_as_floats():
+    """Integer matrices are read as floats: in int64 the 2x2 closed form's a11·a22 = (4e9)² would wrap around
+    to a negative number and call an identity-like matrix indefinite."""
+    A = np.array([[[4_000_000_000, 0], [0, 4_000_000_000]], [[1, 2], [2, 1]]])
+    np.testing.assert_array_equal(is_positive_definite(A), [True, False])
+    np.testing.assert_array_equal(is_positive_definite(A), is_positive_definite(A.astype(float)))
