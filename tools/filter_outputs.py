@@ -17,8 +17,6 @@ import numpy as np
 
 STATE = ("x", "P", "Q", "R", "innovation", "nis", "guard_r", "guard_q", "guard_r_count", "guard_q_count",
          "updates", "diverged_k")
-NAMES = ("ekf", "a_ekf", "aekf", "a_aekf")
-GUARDS = ("printed", "biased", "off", "forgetting_abs", "forgetting_max", "eig_clip")
 
 
 def compare(a_path: str, b_path: str) -> int:
@@ -44,7 +42,7 @@ def _inputs(n: int, batch: int, steps: int, seed: int):
 
 def record(path: str) -> None:
     from fdd_ftc.arm import load
-    from fdd_ftc.estimation.ekf import FilterConfig
+    from fdd_ftc.estimation.ekf import FILTER_KINDS, GUARD_TRIGGERS, GUARDS, FilterConfig
 
     out = {}
 
@@ -57,9 +55,9 @@ def record(path: str) -> None:
 
     for batch, R0 in itertools.product((1, 5, 33, 70), (1e-4, 1e-20)):
         u, y = _inputs(2, batch, 300, seed=batch)
-        for name in NAMES:
-            cases = ([("printed", "not_pd", "full")] if name in ("ekf", "aekf") else
-                     [(g, t, "full") for g in GUARDS for t in ("not_pd", "neg_diag")]
+        for name, (_, adaptive) in FILTER_KINDS.items():
+            cases = ([("printed", "not_pd", "full")] if not adaptive else
+                     [(g, t, "full") for g in GUARDS for t in GUARD_TRIGGERS]
                      + [("printed", "not_pd", "diagonal"), ("biased", "not_pd", "velocity")])
             for guard, trigger, q_shape in cases:
                 cfg = FilterConfig(name=name, Q0=1e-6, R0=R0, guard=guard, guard_trigger=trigger, q_shape=q_shape)
